@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from wmds_bringup import cli_sweep
+from wmds_bringup import sweep as sweep_module
 from wmds_bringup.sweep import (
     CONFIGURATIONS,
     SearchSettings,
@@ -401,6 +402,7 @@ def parse(*argv):
     (('--exceedances', '100'), r'ERROR: --exceedances: expected percentages in \[0, 100\)'),
     (('--seeds', '0'), 'ERROR: seeds: expected a number of road seeds >= 1'),
     (('--duration', '-1'), 'ERROR: duration_s: expected a finite time > 0 s'),
+    (('--tvv-source', 'total'), 'ERROR: tvv_source: the linear model computes the road-induced'),
 ])
 def test_the_command_reports_bad_arguments_as_errors(argv, message, capsys):
     args = parse('--cache', '', *argv)
@@ -413,7 +415,7 @@ def test_the_command_writes_json_and_report_and_resumes_from_its_cache(tmp_path,
     argv = ('--configs', 'tyre_sprung_solid_passive', '--scalings', '0.5', '--exceedances',
             '0,50', '--seeds', '1', '--duration', '1.5', '--jobs', '1',
             '--cache', str(tmp_path / 'c.jsonl'), '--json', str(tmp_path / 's.json'),
-            '--report', str(tmp_path / 'r.md'), '--no-tables')
+            '--report', str(tmp_path / 'r.md'), '--no-tables', '--verify-duration', '1.5')
     args = parse(*argv)
     assert args.func(args) == 0
     document = json.loads((tmp_path / 's.json').read_text())
@@ -424,3 +426,60 @@ def test_the_command_writes_json_and_report_and_resumes_from_its_cache(tmp_path,
     args = parse(*argv)
     assert args.func(args) == 0
     assert json.loads((tmp_path / 's.json').read_text())['engine_runs'] == 0
+
+
+# --- the linear model -----------------------------------------------------------------------
+
+def test_linear_tasks_are_ordered_so_that_workers_share_trajectory_and_road():
+    names = ['suspension_solid_clc', 'tyre_sprung_solid_passive']
+    tasks = make_tasks(names, [0.7, 0.5], 2, [0.0], 2.0, model='linear')
+    order = [(t.scaling, t.seed, t.name) for t in tasks]
+    assert order == sorted(order, key=lambda o: (o[0], o[1], names.index(o[2])))
+    assert {t.model for t in tasks} == {'linear'}
+    with pytest.raises(SweepError, match="model: expected one of linear, engine, got 'fast'"):
+        make_tasks(names, [0.7], 1, [0.0], 2.0, model='fast')
+
+
+def test_the_cache_keeps_linear_and_engine_evaluations_apart():
+    engine = cache_key('abc', 0.7, 3, 1e-3, 2.0, 'f')
+    assert engine.endswith('|code=f')
+    assert cache_key('abc', 0.7, 3, 1e-3, 2.0, 'f', 'linear') == engine + '|model=linear'
+
+
+def test_an_unstable_linear_loop_has_no_acceptable_roughness_in_any_share():
+    task = make_tasks(['tyre_sprung_pneumatic_olc'], [0.7], 1, [0.0, 0.5], 1.0,
+                      model='linear')[0]
+    result = run_task(task, None)
+    assert {r.status for r in result.results.values()} == {'unstable'}
+    assert all(r.phi_cm3 == 0.0 for r in result.results.values())
+    assert result.engine_runs == 1      # the reference run shows the instability: no search
+
+
+def test_the_report_states_the_findings_and_whether_each_holds():
+    def cell(phi_mm3, status='converged'):
+        return {'scalings': {'0.7': {'exceedances': {'0': {
+            'phi_mm3': {'geometric_mean': phi_mm3}, 'statuses': [status]}}}}}
+
+    configurations = {
+        'tyre_sprung_solid_passive': cell(0.1), 'suspension_solid_passive': cell(50.0),
+        'tyre_sprung_pneumatic_passive': cell(0.1), 'suspension_pneumatic_passive': cell(5.0),
+        'tyre_sprung_solid_olc': cell(0.0, 'unstable')}
+    lines = '\n'.join(sweep_module._findings(configurations))
+    # 50 / 0.1 = 500 >= 100 holds; 5 / 0.1 = 50 does not; diss. 11.8 / 0.036 = 328
+    assert re.search(r'suspension over tyre-sprung, solid tyre, passive \(≥ 100\) \| 500 \| '
+                     r'328 \| yes', lines)
+    assert re.search(r'pneumatic tyre, passive \(≥ 100\) \| 50 \| 255 \| \*\*no\*\*', lines)
+    assert re.search(r'unstable \(tyre_sprung_solid_olc\) \| unstable \| unstable \| yes', lines)
+    assert re.search(r'CLC over passive, tyre-sprung, solid \(≥ 3\) \| — ', lines)
+
+
+def test_the_report_shows_the_engine_verification_of_the_linear_model():
+    verification = [{'name': 'suspension_solid_clc', 'scaling': 0.7, 'seed': 0,
+                     'phi_cm3': 0.5, 'duration_s': 30.0, 'engine_max_tvv_mps2': 0.0152,
+                     'linear_max_tvv_mps2': 0.0149, 'ratio_engine_to_linear': 0.0152 / 0.0149,
+                     'engine_rms_tvv_mps2': 0.006, 'linear_rms_tvv_mps2': 0.006,
+                     'engine_notes': [], 'engine_saturation_steps': {'roll acceleration': 3}}]
+    lines = '\n'.join(sweep_module._verification_table(verification))
+    assert 'first 30 s of the course' in lines
+    assert re.search(r'\| suspension_solid_clc \| 0.7 \| 500 \| 0.0152 \| 0.0149 \| 1.020 \| '
+                     r'1.000 \| roll acceleration: 3 steps \|', lines)

@@ -1,8 +1,8 @@
 """``wmds sweep``: acceptable roughness per configuration, scaling and exceedance (docs/sweep.md).
 
     wmds sweep [--configs PATTERN] [--scalings 0.5,0.7,1] [--exceedances 0,10,50] [--seeds N]
-               [--quick] [--duration S] [--jobs N] [--cache FILE] [--json FILE]
-               [--report docs/reproduction.md]
+               [--quick] [--duration S] [--model linear|engine] [--verify-duration S]
+               [--jobs N] [--cache FILE] [--json FILE] [--report docs/reproduction.md]
 
 PATTERN: comma-separated glob patterns over the 12 configurations (``'suspension_*_clc'``).
 Runs are cached in FILE (JSON lines, default ``bags/sweep_cache.jsonl``); a second call with the
@@ -46,6 +46,15 @@ def register(subparsers: Any) -> None:
                         help='road_induced (default): TVV of run minus flat-road run, the '
                              "dissertation's direct criterion; total: everything the subject "
                              'IMU reports (motion-induced vibration and IMU noise included)')
+    parser.add_argument('--model', default='linear', choices=('linear', 'engine'),
+                        help="linear (default): the configuration's linear closed loop driven by "
+                             'the road over the whole course, exact in sqrt(Phi), verified '
+                             'against the engine on a window; engine: an engine run per Phi '
+                             '(nonlinear tyre, limits, brush-tyre platform; slow)')
+    parser.add_argument('--verify-duration', dest='verify_duration', type=float, metavar='S',
+                        help='linear model: seconds of the course on which the engine verifies '
+                             'one acceptable Phi per configuration (default 30, --quick: the '
+                             'quick duration; 0: no verification)')
     parser.add_argument('--jobs', type=int, default=os.cpu_count() or 1, metavar='N',
                         help='parallel worker processes (default: the number of cores)')
     parser.add_argument('--cache', default=DEFAULT_CACHE, metavar='FILE',
@@ -91,6 +100,7 @@ def _sweep(args: Any) -> int:
 
     from .engine import EngineError
     from .sweep import (
+        DEFAULT_VERIFY_DURATION_S,
         QUICK_DURATION_S,
         SearchSettings,
         SweepError,
@@ -99,7 +109,9 @@ def _sweep(args: Any) -> int:
         make_tasks,
         reproduction_report,
         run_sweep,
+        run_verification,
         select_configurations,
+        verification_points,
     )
 
     start = time.perf_counter()
@@ -113,12 +125,25 @@ def _sweep(args: Any) -> int:
         duration = args.duration if args.duration is not None else (
             QUICK_DURATION_S if args.quick else None)
         tasks = make_tasks(names, scalings, args.seeds, [p / 100.0 for p in exceedances],
-                           duration, args.tvv_source)
+                           duration, args.tvv_source, args.model)
         settings = SearchSettings()
         results = run_sweep(tasks, cache_path=args.cache or None, jobs=args.jobs,
                             settings=settings, progress=_progress_bar(start))
+        verify = args.verify_duration
+        if verify is None:
+            verify = QUICK_DURATION_S if args.quick else DEFAULT_VERIFY_DURATION_S
+        if not (math.isfinite(verify) and verify >= 0.0):
+            msg = f'--verify-duration: expected a time >= 0 s, got {verify!r}'
+            raise SweepError(msg)
+        verification = []
+        if args.model == 'linear' and verify > 0.0:
+            points = verification_points(results)
+            print(f'verifying {len(points)} acceptable surfaces with the engine '
+                  f'({verify:g} s each)', file=sys.stderr, flush=True)
+            verification = run_verification(points, verify, jobs=args.jobs)
         document = aggregate(results, settings=settings,
-                             wall_time_s=time.perf_counter() - start)
+                             wall_time_s=time.perf_counter() - start,
+                             verification=verification)
         if args.json:
             Path(args.json).parent.mkdir(parents=True, exist_ok=True)
             Path(args.json).write_text(json.dumps(document, indent=1) + '\n', encoding='utf-8')
@@ -140,7 +165,8 @@ def _argv(args: Any) -> list[str]:
     parts = []
     for flag, value in (('--configs', args.configs), ('--scalings', args.scalings),
                         ('--exceedances', args.exceedances), ('--seeds', args.seeds),
-                        ('--duration', args.duration), ('--tvv-source', args.tvv_source)):
+                        ('--duration', args.duration), ('--tvv-source', args.tvv_source),
+                        ('--model', args.model), ('--verify-duration', args.verify_duration)):
         if value is not None:
             parts.append(f'{flag} {value}')
     if args.quick:

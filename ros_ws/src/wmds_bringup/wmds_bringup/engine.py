@@ -105,7 +105,9 @@ __all__ = [
     'EngineError',
     'EngineRecord',
     'EngineResult',
+    'IdealTrajectory',
     'component_seed',
+    'ideal_trajectory',
     'run_offline',
     'vectorised_path_blocker',
 ]
@@ -730,18 +732,62 @@ class _HexapodRecord:
         return np.stack([position[at], velocity[at], acceleration[at]], axis=1), ''
 
 
-def _run_vectorised(setup: _Setup) -> tuple[EngineRecord | None, Plant | None, str]:
+@dataclasses.dataclass(frozen=True)
+class IdealTrajectory:
+    """The horizontal chain with ideal tracking: cueing on the odometry grid, the platform
+    integrating the demanded motion of the previous odometry stamp (``Platform`` with
+    ``ideal_tracking``) at the plant rate. Rows t_0 … t_N."""
+
+    pose: np.ndarray
+    """(N+1, 3) x, y (m), yaw (rad) in odom"""
+    velocity: np.ndarray
+    """(N+1, 3) world-frame vx, vy (m/s), yaw rate (rad/s)"""
+    acceleration_world: np.ndarray
+    """(N+1, 3) world-frame acceleration applied over the step ending at the row"""
+    demand_body: np.ndarray
+    """(N+1, 3) demanded body acceleration x, y, yaw applied over the step ending at the row"""
+    cues: tuple
+    """the cueing samples on the odometry grid"""
+
+    def contact_points(self, wheel_distance_m: float) -> tuple[np.ndarray, ...]:
+        """Contact-point x, y and velocity x, y in odom, each (N, 3), at t_1 … t_N."""
+        positions = wheel_positions(wheel_distance_m)
+        tangential = np.column_stack([-positions[:, 1], positions[:, 0]])
+        pose, velocity = self.pose, self.velocity
+        yaw_end = pose[1:, 2]
+        cos_e, sin_e = np.cos(yaw_end), np.sin(yaw_end)
+        v_body = np.column_stack([cos_e * velocity[1:, 0] + sin_e * velocity[1:, 1],
+                                  -sin_e * velocity[1:, 0] + cos_e * velocity[1:, 1]])
+        contact_x = pose[1:, 0:1] + positions[None, :, 0] * cos_e[:, None] \
+            - positions[None, :, 1] * sin_e[:, None]
+        contact_y = pose[1:, 1:2] + positions[None, :, 0] * sin_e[:, None] \
+            + positions[None, :, 1] * cos_e[:, None]
+        wz_end = velocity[1:, 2:3]
+        cv_bx = v_body[:, 0:1] + wz_end * tangential[None, :, 0]
+        cv_by = v_body[:, 1:2] + wz_end * tangential[None, :, 1]
+        cv_x = cv_bx * cos_e[:, None] - cv_by * sin_e[:, None]
+        cv_y = cv_bx * sin_e[:, None] + cv_by * cos_e[:, None]
+        return contact_x, contact_y, cv_x, cv_y
+
+
+def ideal_trajectory(config: SystemConfig, duration_s: float | None = None) -> IdealTrajectory:
+    """The horizontal chain of ``config`` with ideal platform tracking (no ROS, no plant)."""
+    try:
+        setup = _setup(config, duration_s)
+    except ConfigError as err:
+        raise EngineError(str(err)) from None
+    return _ideal_trajectory(setup)
+
+
+def _ideal_trajectory(setup: _Setup) -> IdealTrajectory:
     config = setup.config
-    plant = _plant(setup)
-    vehicle = config['vehicle']
-    controller = _controller(setup)
     cueing = MotionCueing(config['motion_cueing'])
     scenario = setup.scenario
-    steps, step_ns, dt = setup.steps, setup.step_ns, plant.step_s
+    steps, step_ns = setup.steps, setup.step_ns
+    dt = setup.step_s
     per_cell = setup.odom_period_ns // step_ns
     cells = steps // per_cell + 1                     # odometry stamps t_0 … within the run
     odom_dt_s = setup.odom_period_ns / _NS
-    # -- horizontal chain: cueing on the odometry grid, ideal platform at the plant rate -------
     pose = np.empty((steps + 1, 3))
     velocity = np.empty((steps + 1, 3))
     accel_world = np.zeros((steps + 1, 3))
@@ -776,6 +822,22 @@ def _run_vectorised(setup: _Setup) -> tuple[EngineRecord | None, Plant | None, s
             accel_world[k + 1] = (ax, ay, yaw_acc)
             demand_body[k + 1] = applied
         applied = (cue.accel_x_mps2, cue.accel_y_mps2, cue.yaw_accel_radps2)
+    return IdealTrajectory(pose, velocity, accel_world, demand_body, tuple(cues))
+
+
+def _run_vectorised(setup: _Setup) -> tuple[EngineRecord | None, Plant | None, str]:
+    config = setup.config
+    plant = _plant(setup)
+    vehicle = config['vehicle']
+    controller = _controller(setup)
+    steps, step_ns, dt = setup.steps, setup.step_ns, plant.step_s
+    odom_dt_s = setup.odom_period_ns / _NS
+    cells = steps // (setup.odom_period_ns // step_ns) + 1
+    # -- horizontal chain: cueing on the odometry grid, ideal platform at the plant rate -------
+    trajectory = _ideal_trajectory(setup)
+    pose, velocity = trajectory.pose, trajectory.velocity
+    accel_world, demand_body, cues = (trajectory.acceleration_world, trajectory.demand_body,
+                                      trajectory.cues)
     tilt = np.array([(c.roll_rad, c.pitch_rad, c.roll_rate_radps, c.pitch_rate_radps)
                      for c in cues])
     odom_stamps = np.arange(cells, dtype=np.int64) * setup.odom_period_ns
@@ -824,15 +886,7 @@ def _run_vectorised(setup: _Setup) -> tuple[EngineRecord | None, Plant | None, s
                               -sin_e * velocity[1:, 0] + cos_e * velocity[1:, 1]])
     a_body = np.column_stack([cos_e * accel_world[1:, 0] + sin_e * accel_world[1:, 1],
                               -sin_e * accel_world[1:, 0] + cos_e * accel_world[1:, 1]])
-    contact_x = pose[1:, 0:1] + positions[None, :, 0] * cos_e[:, None] \
-        - positions[None, :, 1] * sin_e[:, None]
-    contact_y = pose[1:, 1:2] + positions[None, :, 0] * sin_e[:, None] \
-        + positions[None, :, 1] * cos_e[:, None]
-    wz_end = velocity[1:, 2:3]
-    cv_bx = v_body[:, 0:1] + wz_end * tangential[None, :, 0]
-    cv_by = v_body[:, 1:2] + wz_end * tangential[None, :, 1]
-    cv_x = cv_bx * cos_e[:, None] - cv_by * sin_e[:, None]
-    cv_y = cv_bx * sin_e[:, None] + cv_by * cos_e[:, None]
+    contact_x, contact_y, cv_x, cv_y = trajectory.contact_points(vehicle.wheel_distance_m)
     road = plant.surface.sample(contact_x, contact_y)
     road_height = np.asarray(road.height_m, dtype=float)
     road_rate = (np.asarray(road.slope_x, dtype=float) * cv_x

@@ -48,6 +48,7 @@ from wmds_sim.core.schema import ConfigError, param
 
 __all__ = [
     'CONFIGURATIONS',
+    'DEFAULT_VERIFY_DURATION_S',
     'DISSERTATION_RANGES',
     'DISSERTATION_TABLE_9_1',
     'QUICK_DURATION_S',
@@ -63,8 +64,15 @@ __all__ = [
     'code_fingerprint',
     'controller_tables',
     'engine_evaluation',
+    'LINEAR_REFERENCE_CM3',
+    'MODELS',
+    'linear_evaluation',
+    'linear_weber',
     'make_tasks',
     'order_statistic',
+    'run_verification',
+    'verification_points',
+    'verify_linear',
     'reproduction_report',
     'run_sweep',
     'run_task',
@@ -78,6 +86,11 @@ __all__ = [
 CM3_TO_MM3 = 1000.0
 QUICK_DURATION_S = 8.0
 """``--quick``: 8 s of the urban course (1 s running-r.m.s. ramp + 7 s; docs/sweep.md §4)."""
+WEBER_WINDOW_S = 20.0
+"""Window of the Weber-ratio analysis on the acceptable surface (:func:`linear_weber`)."""
+DEFAULT_VERIFY_DURATION_S = 30.0
+"""Engine verification window of the linear model (docs/sweep.md §2.4): two engine runs per
+configuration at ≈ 2× real time, a minute of wall time each."""
 
 CONFIGURATIONS: tuple[str, ...] = tuple(
     f'{system}_{tyre}_{control}'
@@ -173,7 +186,8 @@ class SearchResult:
 
     share: float
     status: str
-    """``converged``; ``flat_road_exceeds`` (no Φ > 0 is acceptable: the motion alone exceeds);
+    """``converged``; ``unstable`` (the linear closed loop diverges: no Φ > 0 is acceptable);
+    ``flat_road_exceeds`` (no Φ > 0 is acceptable: the motion alone exceeds);
     ``above_range`` (still acceptable at ``max_roughness_cm3``); ``below_range``;
     ``not_converged`` (evaluation budget spent; ``phi_cm3`` is the best verified one)"""
     phi_cm3: float
@@ -362,16 +376,20 @@ def system_overrides(scaling: float, seed: int, phi_cm3: float) -> dict[str, Any
 
 
 def cache_key(config_hash: str, scaling: float, seed: int, phi_cm3: float,
-              duration_s: float, code: str = '') -> str:
+              duration_s: float, code: str = '', model: str = 'engine') -> str:
     """Cache key: configuration hash (before the sweep's overrides) + scaling + seed + Φ + T,
-    and the fingerprint of the numerical code (:func:`code_fingerprint`) when given."""
+    the fingerprint of the numerical code (:func:`code_fingerprint`) when given, and the model
+    (``engine`` keys carry no model suffix)."""
     key = (f'{config_hash}|scaling={float(scaling):.6g}|seed={int(seed)}'
            f'|phi_cm3={float(phi_cm3):.12g}|duration_s={float(duration_s):.9g}')
-    return f'{key}|code={code}' if code else key
+    if code:
+        key = f'{key}|code={code}'
+    return key if model == 'engine' else f'{key}|model={model}'
 
 
 _CODE_MODULES = (('wmds_sim', 'core'), ('wmds_control', 'core'), ('wmds_eval', 'core'),
-                 ('wmds_bringup', 'engine.py'), ('wmds_bringup', 'system_config.py'))
+                 ('wmds_bringup', 'engine.py'), ('wmds_bringup', 'road_response.py'),
+                 ('wmds_bringup', 'system_config.py'))
 
 
 def code_fingerprint() -> str:
@@ -503,6 +521,191 @@ def _weber(tyre: Mapping[str, Any] | None) -> dict[str, Any] | None:
             'kappa_max_unsaturated': max(usable) if usable else None}
 
 
+MODELS = ('linear', 'engine')
+"""``linear`` (default of ``wmds sweep``): the road-induced response of the configuration's linear
+closed loop over the whole record (:mod:`wmds_bringup.road_response`), exact in √Φ, verified
+against the engine on a window (:func:`verify_linear`); ``engine``: every Φ an engine run
+(:func:`engine_evaluation`), nonlinear tyre, limits and brush-tyre platform included."""
+
+_LINEAR: dict[str, Any] = {}
+"""This process's last trajectory, road record and reference responses (keys in
+:func:`_linear_reference`): tasks are ordered by (scaling, seed, configuration) so that a worker
+reuses the trajectory across seeds and the road across configurations."""
+LINEAR_REFERENCE_CM3 = 1e-3
+"""Roughness of the one linear run per (configuration, scaling, seed); any Φ follows by √Φ."""
+
+
+def _linear_reference(name: str, scaling: float, seed: int, duration_s: float) -> Any:
+    from .engine import ideal_trajectory
+    from .road_response import closed_loop, road_inputs, road_response
+    from .system_config import load_system_config
+
+    key = (name, float(scaling), int(seed), float(duration_s))
+    if _LINEAR.get('response_key') == key:
+        return _LINEAR['response']
+    config = load_system_config(name, overrides=system_overrides(scaling, seed,
+                                                                 LINEAR_REFERENCE_CM3))
+    # what the trajectory and the road depend on (the configurations share them)
+    trajectory_key = (repr(config['motion_cueing']), repr(config['scenario']), config.seed,
+                      repr(config['plant'].rate_hz), float(duration_s))
+    if _LINEAR.get('trajectory_key') != trajectory_key:
+        _LINEAR.clear()
+        _LINEAR['trajectory_key'] = trajectory_key
+        _LINEAR['trajectory'] = ideal_trajectory(config, duration_s)
+    road_key = (trajectory_key, repr(config['road']), config['vehicle'].wheel_distance_m)
+    if _LINEAR.get('road_key') != road_key:
+        _LINEAR['road_key'] = road_key
+        _LINEAR['road'] = road_inputs(config, duration_s, _LINEAR['trajectory'])
+    response = road_response(config, duration_s, road=_LINEAR['road'], loop=closed_loop(config))
+    _LINEAR['response_key'], _LINEAR['response'] = key, response
+    return response
+
+
+def linear_evaluation(name: str, scaling: float, seed: int, phi_cm3: float, duration_s: float,
+                      shares: Iterable[float]) -> dict[str, Any]:
+    """The road-induced TVV of the linear closed loop at Φ (JSON-ready, as
+    :func:`engine_evaluation`; only the ``road_induced`` source)."""
+    started = time.perf_counter()
+    reference = _linear_reference(name, scaling, seed, duration_s)
+    response = reference.scaled(phi_cm3)
+    tvv = response.total_vibration_value_mps2
+    threshold = float(_threshold(name))
+    levels = sorted(set(STANDARD_SHARES) | {float(s) for s in shares})
+    stable = reference.stable
+    return {
+        'phi_cm3': float(phi_cm3),
+        'order_statistics_mps2': {'road_induced': {
+            f'{p:.6g}': (order_statistic(tvv, p) if stable else math.inf) for p in levels}},
+        'threshold_mps2': threshold,
+        'exceedance_share': {'road_induced': float(np.mean(tvv > threshold))},
+        'max_tvv_mps2': {'road_induced': float(np.max(tvv)) if stable else math.inf},
+        'samples': int(tvv.size),
+        'path': 'linear_road_response',
+        'stable': stable,
+        'spectral_radius': reference.spectral_radius,
+        'wall_time_s': time.perf_counter() - started,
+        'hexapod': {key: {'peak': entry['peak'], 'limit': entry['limit'],
+                          'unit': 'm' if key.startswith('heave') else 'rad',
+                          'share_of_limit': entry['share_of_limit']}
+                    for key, entry in response.hexapod.items()},
+        'hexapod_saturation_steps': {},
+        'weber': None,
+        'wheel_load_std_n': list(response.wheel_load_std_n),
+        'wheel_lift_off_share': None,
+        'speed_mps': _speeds(_LINEAR['trajectory']),
+    }
+
+
+def _speeds(trajectory: Any) -> dict[str, float]:
+    """Platform speed over the course: how much of it excites the road at all."""
+    speed = np.hypot(trajectory.velocity[:, 0], trajectory.velocity[:, 1])
+    return {'max': float(speed.max()), 'mean': float(speed.mean()),
+            'share_below_1mps': float(np.mean(speed < 1.0))}
+
+
+def linear_weber(name: str, scaling: float, seed: int, phi_cm3: float,
+                 duration_s: float) -> dict[str, Any] | None:
+    """Weber ratios κ of the road-induced wheel-load variations at Φ (Fig. 4-12 style).
+
+    The linear model's wheel loads (static + √Φ-scaled deviation), taken every 10 ms as the
+    graph's ``wheels/states``, drive the isolated horizontal tyre model of ``wmds analyze``
+    (``evaluate_wheel_loads``: nonlinear in the load, hence run at the final Φ only, and a
+    per-sample simulation at ≈ 0.015× real time, hence over the :data:`WEBER_WINDOW_S` around
+    the largest wheel-load deviation of the course — the maximum κ, which the report shows,
+    lies there).
+    """
+    from wmds_eval.core.tyre_horizontal import evaluate_wheel_loads
+
+    from .system_config import load_system_config
+
+    if phi_cm3 <= 0.0:
+        return None
+    reference = _linear_reference(name, scaling, seed, duration_s)
+    if not reference.stable:
+        return None
+    config = load_system_config(name)
+    evaluation = config['evaluation']
+    static = config['vehicle'].static_wheel_load_n
+    every = round(reference.rate_hz / 100.0)
+    factor = math.sqrt(phi_cm3 / reference.roughness_cm3)
+    deviation = reference.outputs[::every, 14:17]
+    half = round(0.5 * WEBER_WINDOW_S * reference.rate_hz / every)
+    peak = int(np.argmax(np.max(np.abs(deviation), axis=1)))
+    start = min(max(peak - half, 0), max(deviation.shape[0] - 2 * half, 0))
+    loads = static + factor * deviation[start:start + 2 * half]
+    result = evaluate_wheel_loads(loads, reference.rate_hz / every, evaluation.tyre,
+                                  evaluation.weber, tyre=config['plant'].vertical.tyre,
+                                  static_loads_n=np.full(3, static))
+    return _weber(result.to_dict())
+
+
+def verify_linear(name: str, scaling: float, seed: int, phi_cm3: float,
+                  duration_s: float) -> dict[str, Any]:
+    """The linear model against the engine at Φ over the first ``duration_s`` of the course.
+
+    Both give the road-induced running TVV (the engine: run(Φ) − run(0) with the full plant —
+    nonlinear tyre and lift-off, hexapod and controller limits, brush-tyre platform — as
+    :func:`engine_evaluation`); the ratio of their maxima says how far the linear search's Φ is
+    from the nonlinear system's (Φ scales with the inverse square of the TVV ratio).
+    """
+    from .engine import run_offline
+    from .road_response import road_response
+    from .system_config import load_system_config
+
+    started = time.perf_counter()
+    config = load_system_config(name, overrides=system_overrides(scaling, seed, phi_cm3))
+    flat_config = load_system_config(name, overrides=system_overrides(scaling, seed, 0.0))
+    rough = run_offline(config, duration_s=duration_s)
+    flat = run_offline(flat_config, duration_s=duration_s).record
+    engine_tvv = road_induced_tvv(rough, (flat.subject_specific_force_mps2,
+                                          flat.subject_angular_rate_radps),
+                                  config['evaluation'])
+    linear_tvv = road_response(config, duration_s).total_vibration_value_mps2
+    engine_max, linear_max = float(engine_tvv.max()), float(linear_tvv.max())
+    return {'name': name, 'scaling': float(scaling), 'seed': int(seed),
+            'phi_cm3': float(phi_cm3), 'duration_s': float(duration_s),
+            'engine_max_tvv_mps2': engine_max, 'linear_max_tvv_mps2': linear_max,
+            'ratio_engine_to_linear': engine_max / linear_max if linear_max > 0 else math.nan,
+            'engine_rms_tvv_mps2': float(np.sqrt(np.mean(engine_tvv**2))),
+            'linear_rms_tvv_mps2': float(np.sqrt(np.mean(linear_tvv**2))),
+            'engine_path': rough.path, 'engine_notes': list(rough.notes),
+            'engine_saturation_steps': dict(rough.hexapod_saturation_steps),
+            'wall_time_s': time.perf_counter() - started}
+
+
+def verification_points(task_results: Sequence[TaskResult],
+                        scaling: float = 0.7) -> list[tuple[str, float, int, float]]:
+    """One (configuration, scaling, seed, Φ) per configuration to verify: the acceptable Φ at
+    0 % exceedance of the first seed, at ``scaling`` where the sweep has it."""
+    chosen: dict[str, tuple[str, float, int, float]] = {}
+    for item in task_results:
+        task = item.task
+        result = item.results.get(0.0) or item.results[min(item.results)]
+        if result.phi_cm3 <= 0.0 or result.status == 'unstable':
+            continue
+        current = chosen.get(task.name)
+        better = current is None or (abs(task.scaling - scaling), task.seed) < (
+            abs(current[1] - scaling), current[2])
+        if better:
+            chosen[task.name] = (task.name, task.scaling, task.seed, result.phi_cm3)
+    return list(chosen.values())
+
+
+def run_verification(points: Sequence[tuple[str, float, int, float]], duration_s: float, *,
+                     jobs: int = 1) -> list[dict[str, Any]]:
+    """:func:`verify_linear` for every point, ``jobs`` in parallel, in the order given."""
+    if jobs == 1 or len(points) <= 1:
+        return [verify_linear(*point, duration_s) for point in points]
+    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
+        return list(pool.map(verify_linear, *zip(*points), [duration_s] * len(points)))
+
+
+def _threshold(name: str) -> float:
+    from .system_config import load_system_config
+
+    return float(load_system_config(name)['evaluation'].threshold_mps2)
+
+
 class SweepCache:
     """Engine evaluations in a JSON-lines file: one ``{"key": ..., "entry": ...}`` per line.
 
@@ -566,6 +769,8 @@ class SweepTask:
     tvv_source: str = 'road_induced'
     code: str = ''
     """fingerprint of the numerical code (:func:`code_fingerprint`), part of the cache key"""
+    model: str = 'engine'
+    """one of :data:`MODELS`"""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -584,9 +789,15 @@ Evaluator = Callable[[str, float, int, float, float, Iterable[float]], dict[str,
 
 def run_task(task: SweepTask, cache_path: str | Path | None,
              settings: SearchSettings | None = None,
-             evaluator: Evaluator = engine_evaluation) -> TaskResult:
-    """Search one (configuration, scaling, seed) for all shares; runs go through the cache."""
+             evaluator: Evaluator | None = None) -> TaskResult:
+    """Search one (configuration, scaling, seed) for all shares; runs go through the cache.
+
+    ``evaluator`` defaults to the task's model (:data:`MODELS`). A linear closed loop that is
+    unstable has no acceptable roughness: every share gets the status ``unstable``.
+    """
     start = time.perf_counter()
+    if evaluator is None:
+        evaluator = linear_evaluation if task.model == 'linear' else engine_evaluation
     cache = SweepCache(cache_path)
     entries: dict[float, dict[str, Any]] = {}
     computed = [0]
@@ -594,7 +805,7 @@ def run_task(task: SweepTask, cache_path: str | Path | None,
 
     def evaluate(phi: float) -> dict[float, float]:
         key = cache_key(task.config_hash, task.scaling, task.seed, phi, task.duration_s,
-                        task.code)
+                        task.code, task.model)
         entry = cache.get(key)
         stats = None if entry is None else entry['order_statistics_mps2'].get(task.tvv_source)
         if stats is None or any(w not in stats for w in wanted):
@@ -606,8 +817,27 @@ def run_task(task: SweepTask, cache_path: str | Path | None,
         entries[phi] = entry
         return {p: float(stats[w]) for p, w in zip(task.shares, wanted, strict=True)}
 
-    results = search_acceptable_roughness(evaluate, task.shares,
-                                          threshold_mps2=task.threshold_mps2, settings=settings)
+    settings = settings or SearchSettings()
+    if task.model == 'linear':
+        evaluate(settings.reference_roughness_cm3)
+    if any(entry.get('stable') is False for entry in entries.values()):
+        evaluations = len(entries)
+        results = {share: SearchResult(
+            share=share, status='unstable', phi_cm3=0.0, phi_upper_cm3=None,
+            order_statistic_mps2=math.inf, flat_road_order_statistic_mps2=None,
+            evaluations=evaluations) for share in task.shares}
+    else:
+        results = search_acceptable_roughness(evaluate, task.shares,
+                                              threshold_mps2=task.threshold_mps2,
+                                              settings=settings)
+        if task.model == 'linear':
+            # κ on the strictest share's surface (the Table 9-1 column); the search itself
+            # needs none
+            strictest = results[min(results)]
+            entry = entries.get(strictest.phi_cm3)
+            if entry is not None and strictest.phi_cm3 > 0.0 and entry.get('weber') is None:
+                entry['weber'] = linear_weber(task.name, task.scaling, task.seed,
+                                              strictest.phi_cm3, task.duration_s)
     return TaskResult(task=task, results=results, evaluations=entries, engine_runs=computed[0],
                       wall_time_s=time.perf_counter() - start)
 
@@ -628,12 +858,23 @@ def select_configurations(pattern: str | None) -> list[str]:
 
 def make_tasks(names: Sequence[str], scalings: Sequence[float], seeds: int,
                shares: Sequence[float], duration_s: float | None,
-               tvv_source: str = 'road_induced') -> list[SweepTask]:
-    """One task per (configuration, scaling, seed); ``duration_s`` None: the scenario length."""
+               tvv_source: str = 'road_induced', model: str = 'engine') -> list[SweepTask]:
+    """One task per (configuration, scaling, seed); ``duration_s`` None: the scenario length.
+
+    Linear tasks come ordered by (scaling, seed, configuration): a worker then reuses the
+    trajectory and the road record of the previous task (:func:`linear_evaluation`).
+    """
     from .system_config import load_system_config
 
     if tvv_source not in TVV_SOURCES:
         msg = f'tvv_source: expected one of {", ".join(TVV_SOURCES)}, got {tvv_source!r}'
+        raise SweepError(msg)
+    if model not in MODELS:
+        msg = f'model: expected one of {", ".join(MODELS)}, got {model!r}'
+        raise SweepError(msg)
+    if model == 'linear' and tvv_source != 'road_induced':
+        msg = ('tvv_source: the linear model computes the road-induced response only; use '
+               '--model engine for the total TVV')
         raise SweepError(msg)
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         msg = f'seeds: expected a number of road seeds >= 1, got {seeds!r}'
@@ -656,7 +897,9 @@ def make_tasks(names: Sequence[str], scalings: Sequence[float], seeds: int,
                     name=name, config_hash=config.hash, scaling=float(scaling), seed=seed,
                     duration_s=float(duration), shares=tuple(float(s) for s in shares),
                     threshold_mps2=float(config['evaluation'].threshold_mps2),
-                    tvv_source=tvv_source, code=code))
+                    tvv_source=tvv_source, code=code, model=model))
+    if model == 'linear':
+        tasks.sort(key=lambda task: (task.scaling, task.seed, names.index(task.name)))
     return tasks
 
 
@@ -665,7 +908,7 @@ Progress = Callable[[int, int, TaskResult], None]
 
 def run_sweep(tasks: Sequence[SweepTask], *, cache_path: str | Path | None, jobs: int = 1,
               settings: SearchSettings | None = None, progress: Progress | None = None,
-              evaluator: Evaluator = engine_evaluation) -> list[TaskResult]:
+              evaluator: Evaluator | None = None) -> list[TaskResult]:
     """Run the tasks, ``jobs`` in parallel (``ProcessPoolExecutor``), in task order."""
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         msg = f'jobs: expected a number of worker processes >= 1, got {jobs!r}'
@@ -707,7 +950,8 @@ def _spread(values: Sequence[float]) -> dict[str, float | None]:
 
 
 def aggregate(task_results: Sequence[TaskResult], *, settings: SearchSettings | None = None,
-              wall_time_s: float | None = None) -> dict[str, Any]:
+              wall_time_s: float | None = None,
+              verification: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:
     """Everything the sweep found, as one JSON-ready document (docs/sweep.md §3)."""
     settings = settings or SearchSettings()
     configurations: dict[str, Any] = {}
@@ -716,7 +960,7 @@ def aggregate(task_results: Sequence[TaskResult], *, settings: SearchSettings | 
         config = configurations.setdefault(task.name, {
             'config_hash': task.config_hash, 'code': task.code, 'duration_s': task.duration_s,
             'threshold_mps2': task.threshold_mps2, 'tvv_source': task.tvv_source,
-            'scalings': {}})
+            'model': task.model, 'scalings': {}})
         scaling = config['scalings'].setdefault(f'{task.scaling:g}', {
             'seeds': [], 'exceedances': {}, 'requirements_over_phi': []})
         scaling['seeds'].append(task.seed)
@@ -763,6 +1007,7 @@ def aggregate(task_results: Sequence[TaskResult], *, settings: SearchSettings | 
             'engine_runs': sum(r.engine_runs for r in task_results),
             'evaluations': sum(len(r.evaluations) for r in task_results),
             'wall_time_s': wall_time_s,
+            'verification': [dict(v) for v in verification],
             'configurations': configurations}
 
 
@@ -815,6 +1060,9 @@ def _causes(name: str, block: Mapping[str, Any], config: Mapping[str, Any],
             scenario_duration_s: float, ours_higher: bool) -> list[str]:
     """Candidate causes of a difference > factor 2, each derived from the sweep's numbers."""
     causes = []
+    if 'unstable' in block['statuses']:
+        causes.append('the closed loop is unstable (spectral radius of its one-step map > 1): '
+                      'no roughness is acceptable')
     if 'flat_road_exceeds' in block['statuses']:
         causes.append('the TVV exceeds the threshold on the flat road (no roughness is '
                       'acceptable): motion- or controller-induced vibration; for CLC the '
@@ -835,6 +1083,17 @@ def _causes(name: str, block: Mapping[str, Any], config: Mapping[str, Any],
                       'the start of the course, slower and with fewer, milder manoeuvres than '
                       f'the 48 min course{speed}, so the road excites much less'
                       + (' (ours higher, as expected)' if ours_higher else ''))
+    slow = [r['speed_mps']['share_below_1mps'] for s in config['scalings'].values()
+            for r in s['requirements_over_phi']
+            if (r.get('speed_mps') or {}).get('share_below_1mps') is not None]
+    shares = {r['share'] for r in block['per_seed']}
+    if slow and ours_higher and max(shares) > 0.0:
+        causes.append(f'the substitute course stands or creeps below 1 m/s for '
+                      f'{min(slow):.0%}–{max(slow):.0%} of the time, where the road excites '
+                      'almost nothing: with an allowed exceedance of '
+                      f'{100 * max(shares):g} % much of that budget is taken by time that never '
+                      'exceeds, so the surfaces allowed are rougher than on a course with fewer '
+                      'stops')
     worst = block['worst_on_acceptable_surface']['hexapod_share_of_limit']
     if worst and max(worst.values()) >= 1.0:
         key = max(worst, key=worst.get)
@@ -850,6 +1109,81 @@ def _causes(name: str, block: Mapping[str, Any], config: Mapping[str, Any],
     causes.append('substitute urban scenario and CarMaker-free motion chain (digest §10.11): '
                   'different speed and acceleration distribution')
     return causes
+
+
+def _table_cell(configurations: Mapping[str, Any], name: str) -> tuple[float | None, str]:
+    """Geometric-mean Φ (mm³) and statuses at scaling 0.7, 0 % (the Table 9-1 cell)."""
+    block = configurations.get(name, {}).get('scalings', {}).get('0.7', {}) \
+        .get('exceedances', {}).get('0')
+    if block is None:
+        return None, 'not run'
+    return block['phi_mm3']['geometric_mean'], ', '.join(block['statuses'])
+
+
+FINDINGS = (
+    # (finding, numerator, denominator, holds if ratio within [low, high])
+    ('suspension over tyre-sprung, solid tyre, passive', 'suspension_solid_passive',
+     'tyre_sprung_solid_passive', 100.0, math.inf),
+    ('suspension over tyre-sprung, pneumatic tyre, passive', 'suspension_pneumatic_passive',
+     'tyre_sprung_pneumatic_passive', 100.0, math.inf),
+    ('CLC over passive, tyre-sprung, solid', 'tyre_sprung_solid_clc', 'tyre_sprung_solid_passive',
+     3.0, math.inf),
+    ('CLC over passive, tyre-sprung, pneumatic', 'tyre_sprung_pneumatic_clc',
+     'tyre_sprung_pneumatic_passive', 3.0, math.inf),
+    ('CLC over passive, suspension, solid', 'suspension_solid_clc', 'suspension_solid_passive',
+     3.0, math.inf),
+    ('CLC over passive, suspension, pneumatic', 'suspension_pneumatic_clc',
+     'suspension_pneumatic_passive', 3.0, math.inf),
+    ('pneumatic over solid, tyre-sprung, passive', 'tyre_sprung_pneumatic_passive',
+     'tyre_sprung_solid_passive', 1.0 / 3.0, 3.0),
+    ('pneumatic over solid, suspension, passive', 'suspension_pneumatic_passive',
+     'suspension_solid_passive', 1.0 / 3.0, 3.0),
+    ('pneumatic over solid, suspension, CLC', 'suspension_pneumatic_clc', 'suspension_solid_clc',
+     1.0 / 3.0, 3.0),
+)
+"""The dissertation's qualitative findings as Φ ratios of Table 9-1 cells: the suspension gains
+about three orders of magnitude (≥ 100×), CLC about one more (≥ 3×), pneumatic and solid tyres
+differ little (within a factor 3)."""
+
+
+def _findings(configurations: Mapping[str, Any]) -> list[str]:
+    lines = ['## Qualitative findings (Table 9-1 cells: scaling 0.7, 0 % exceedance)', '',
+             '| finding | Φ ratio ours | Φ ratio diss. | holds |', '|---|---|---|---|']
+    for label, top, bottom, low, high in FINDINGS:
+        ours_top, _ = _table_cell(configurations, top)
+        ours_bottom, _ = _table_cell(configurations, bottom)
+        ratio = _ratio(ours_top, ours_bottom) if ours_bottom else None
+        theirs = DISSERTATION_TABLE_9_1[top][0] / DISSERTATION_TABLE_9_1[bottom][0]
+        holds = '—' if ratio is None else ('yes' if low <= ratio <= high else '**no**')
+        bound = f'≥ {low:g}' if math.isinf(high) else f'{low:.2g}–{high:g}'
+        lines.append(f'| {label} ({bound}) | {_fmt(ratio, "{:.3g}")} | {theirs:.3g} | {holds} |')
+    for name in ('tyre_sprung_solid_olc', 'tyre_sprung_pneumatic_olc'):
+        _, status = _table_cell(configurations, name)
+        holds = 'yes' if status == 'unstable' else ('—' if status == 'not run' else '**no**')
+        lines.append(f'| OLC on the tyre-sprung system is unstable ({name}) | {status} | '
+                     f'unstable | {holds} |')
+    return lines + ['']
+
+
+def _verification_table(verification: Sequence[Mapping[str, Any]]) -> list[str]:
+    if not verification:
+        return []
+    lines = ['## Verification of the linear model with the engine', '',
+             'Per configuration one acceptable surface (0 % exceedance), the first '
+             f'{verification[0]["duration_s"]:g} s of the course run twice by the engine (Φ and '
+             'the flat road, nonlinear tyre and lift-off, limits, brush-tyre platform) and once '
+             'by the linear model. A TVV ratio r moves the acceptable Φ by 1/r².', '',
+             '| configuration | scaling | Φ [mm³] | max TVV engine [m/s²] | linear | ratio | '
+             'r.m.s. ratio | engine notes |', '|---|---|---|---|---|---|---|---|']
+    for v in verification:
+        rms = _ratio(v['engine_rms_tvv_mps2'], v['linear_rms_tvv_mps2'])
+        notes = '; '.join(v['engine_notes'] + [f'{k}: {n} steps' for k, n in
+                                               v['engine_saturation_steps'].items()]) or '—'
+        lines.append(f"| {v['name']} | {v['scaling']:g} | {v['phi_cm3'] * CM3_TO_MM3:.3g} | "
+                     f"{v['engine_max_tvv_mps2']:.4g} | {v['linear_max_tvv_mps2']:.4g} | "
+                     f"{_fmt(v['ratio_engine_to_linear'], '{:.3f}')} | {_fmt(rms, '{:.3f}')} | "
+                     f'{notes} |')
+    return lines + ['']
 
 
 def reproduction_report(sweep: Mapping[str, Any], *, tables: Mapping[str, Any] | None = None,
@@ -873,7 +1207,17 @@ def reproduction_report(sweep: Mapping[str, Any], *, tables: Mapping[str, Any] |
               '(docs/road.md §1.2): **the ISO 8608 one-sided PSD of the same surface is Φ/2** '
               '(factor 2). Depth gauge ρ_4m = 2.17 mm/√cm³ · √Φ (eq. 3.4). Ratio = ours / '
               'dissertation.', '']
+    models = sorted({c.get('model', 'engine') for c in configurations.values()})
+    if 'linear' in models:
+        lines += ['Model: the **linear closed loop** of each configuration driven by the road '
+                  'under its wheels over the whole run (`wmds_bringup/road_response.py`: the '
+                  'vertical model linearised at the static load, the hexapod actuators, the '
+                  "controller's feedback path and the graph's data flow, exact in √Φ), as the "
+                  "dissertation's Φ iteration uses its linear models; the engine verifies one "
+                  'acceptable surface per configuration with the nonlinear plant (below).', '']
     explanations: list[str] = []
+    lines += _findings(configurations)
+    lines += _verification_table(sweep.get('verification') or [])
 
     # Table 9-1
     lines += ['## Table 9-1: acceptable roughness, scaling 0.7, 0 % exceedance', '',
@@ -943,7 +1287,7 @@ def reproduction_report(sweep: Mapping[str, Any], *, tables: Mapping[str, Any] |
                 lines.append(
                     f"| {name} | {scaling} | {share} | {_fmt(block['phi_mm3']['geometric_mean'])}"
                     f" | {_fmt(block['depth_gauge_mm']['geometric_mean'])} | "
-                    f"{_fmt(worst['kappa_max_unsaturated'], '{:.2f}')} | {hexapod} | "
+                    f"{_fmt(worst['kappa_max_unsaturated'], '{:.3g}')} | {hexapod} | "
                     f"{', '.join(block['statuses'])} |")
     # The flat-road part (what the total TVV holds besides the road)
     sources = ', '.join(sorted({c.get('tvv_source', '?') for c in configurations.values()}))

@@ -77,6 +77,8 @@ __all__ = [
     'MODE_SAFE',
     'ControllerInputs',
     'DofParameters',
+    'FEEDBACK_INPUTS',
+    'FeedbackModel',
     'HexapodCommand',
     'HexapodController',
     'HexapodControllerConfig',
@@ -576,6 +578,29 @@ class _DofChannel:
         self.shadow.reset()
 
 
+FEEDBACK_INPUTS = (
+    'subject_specific_force_z', 'subject_angular_rate_roll', 'subject_angular_rate_pitch',
+    'base_specific_force_z', 'base_angular_rate_roll', 'base_angular_rate_pitch',
+    'pose_heave', 'pose_roll', 'pose_pitch', 'velocity_heave', 'velocity_roll', 'velocity_pitch')
+"""Inputs of :meth:`HexapodController.feedback_model`: deviations from rest (specific forces
+minus gravity, m/s²; rates rad/s; the hexapod pose m, rad and velocity m/s, rad/s)."""
+
+
+class FeedbackModel(NamedTuple):
+    """The controller's feedback path as one discrete LTI system at its rate.
+
+    ``x[k+1] = a x + b m``, ``setpoint = c x + d m`` with ``m`` ordered as
+    :data:`FEEDBACK_INPUTS` and the set-point (heave m, roll rad, pitch rad) as outputs.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    validity: str
+    """when the model equals :meth:`HexapodController.step` (round-off aside)"""
+
+
 def _vector(values: Sequence[float] | None, size: int, name: str) -> tuple[float, ...]:
     if values is None or len(values) != size:
         msg = f'{name} must have {size} values, got {values!r}'
@@ -803,6 +828,80 @@ class HexapodController:
             pose[index] = limiter.step(0.0, dt_s)
             acceleration[index] = limiter.a
         return HexapodCommand(tuple(pose), tuple(acceleration), (MODE_SAFE,) * 3, state)
+
+    def feedback_model(self) -> FeedbackModel:
+        """The feedback path of every DoF as one LTI system (the road-response analysis).
+
+        With the tilt command zero the pre-filters and the washout reference stay at rest; while
+        no limiter acts the set-point is the compensator (CLC) or washed-out integrator (OLC)
+        output, and while the governor's envelope stays below its margin the loop gain is 1.
+        The heave channel's gravity projection ``g cos(roll) cos(pitch)`` is linearised at the
+        neutral pose (its first-order term vanishes there). Built from the very blocks
+        :meth:`step` runs, so both agree to round-off inside that regime (test).
+        """
+        blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        n_in = len(FEEDBACK_INPUTS)
+        index = {name: i for i, name in enumerate(FEEDBACK_INPUTS)}
+        # each block: (A, B (n × n_in), C (3 × n), D (3 × n_in)) in the stacked state
+        for row, (dof, channel) in enumerate(self._channels.items()):
+            mode = channel.mode
+            if mode == 'preview':
+                msg = 'feedback_model: preview mode has a road feed-forward, not modelled here'
+                raise HexapodControllerError(msg)
+            if mode == 'off':
+                continue
+            if mode == 'olc':
+                signal = ('base_specific_force_z' if dof == 'heave'
+                          else f'base_angular_rate_{dof}')
+                a, b, c, d = channel.olc.state_space()
+                select = np.zeros((1, n_in))
+                select[0, index[signal]] = 1.0
+                out = np.zeros((3, 1))
+                out[row, 0] = -1.0
+                blocks.append((a, b @ select, out @ c, out @ (d @ select)))
+                continue
+            w = channel.omega_wo
+            washout = np.zeros((1, n_in))
+            washout[0, index[f'pose_{dof}']] = -w * w
+            washout[0, index[f'velocity_{dof}']] = -2.0 * w
+            a_k, b_k, c_k, d_k = channel.compensator.state_space()
+            out = np.zeros((3, 1))
+            out[row, 0] = 1.0
+            if dof == 'heave':
+                measured = np.zeros((1, n_in))
+                measured[0, index['subject_specific_force_z']] = 1.0
+                error_d = washout - measured              # error = error_d · m
+                blocks.append((a_k, b_k @ error_d, out @ c_k, out @ (d_k @ error_d)))
+                continue
+            # roll/pitch: measured = derivative(subject rate): states [derivative; compensator]
+            a_d, b_d, c_d, d_d = channel.derivative.state_space()
+            rate = np.zeros((1, n_in))
+            rate[0, index[f'subject_angular_rate_{dof}']] = 1.0
+            n_d, n_k = a_d.shape[0], a_k.shape[0]
+            # error = washout·m − (c_d x_d + d_d rate·m)
+            error_x = np.hstack([-c_d, np.zeros((1, n_k))])
+            error_m = washout - d_d @ rate
+            a = np.block([[a_d, np.zeros((n_d, n_k))], [np.zeros((n_k, n_d)), a_k]])
+            a[n_d:] += b_k @ error_x
+            b = np.vstack([b_d @ rate, b_k @ error_m])
+            c = out @ (np.hstack([np.zeros((1, n_d)), c_k]) + d_k @ error_x)
+            blocks.append((a, b, c, out @ (d_k @ error_m)))
+        n = sum(block[0].shape[0] for block in blocks)
+        a = np.zeros((n, n))
+        b = np.zeros((n, n_in))
+        c = np.zeros((3, n))
+        d = np.zeros((3, n_in))
+        start = 0
+        for a_i, b_i, c_i, d_i in blocks:
+            rows = slice(start, start + a_i.shape[0])
+            a[rows, rows] = a_i
+            b[rows] = b_i
+            c[:, rows] = c_i
+            d += d_i
+            start += a_i.shape[0]
+        return FeedbackModel(a, b, c, d, validity=(
+            'tilt command zero, no limiter acting, governor envelope below its margin, '
+            'hexapod angles small (heave gravity projection linearised)'))
 
     def diagnostics(self) -> dict[str, Any]:
         """Supervisor state and the limiter states (for a diagnostics topic)."""

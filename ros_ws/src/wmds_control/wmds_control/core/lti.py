@@ -422,6 +422,30 @@ class DiscreteSOS:
         """Filter a whole array from zero state (vectorised; does not touch ``self``'s state)."""
         return scipy.signal.sosfilt(np.array([list(s) for s in self._sections]), u)
 
+    def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(A, B, C, D)`` whose state is exactly the cascade's state (two entries a section).
+
+        Section i (DF-II transposed): ``y = b0 v + s0``, ``s0' = b1 v − a1 y + s1``,
+        ``s1' = b2 v − a2 y`` with ``v`` the previous section's output, so stepping the matrices
+        and :meth:`step` give the same numbers up to round-off.
+        """
+        n = 2 * len(self._sections)
+        a = np.zeros((n, n))
+        b = np.zeros((n, 1))
+        c = np.zeros((1, n))
+        d = np.ones((1, 1))
+        # (c, d): the current signal v = c x + d u entering the next section
+        for i, (b0, b1, b2, _a0, a1, a2) in enumerate(self._sections):
+            rows = slice(2 * i, 2 * i + 2)
+            y_c = b0 * c
+            y_c[0, 2 * i] += 1.0
+            y_d = b0 * d
+            a[rows] = np.vstack([b1 * c - a1 * y_c, b2 * c - a2 * y_c])
+            a[2 * i, 2 * i + 1] += 1.0
+            b[rows] = np.vstack([b1 * d - a1 * y_d, b2 * d - a2 * y_d])
+            c, d = y_c, y_d
+        return a, b, c, d
+
 
 def c2d_state_space(
     system: TransferFunction,
@@ -531,6 +555,13 @@ class DiscreteStateSpace:
         y = self.output(u)
         self.update(u)
         return y
+
+    def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Copies of ``(A, B, C, D)`` (``B`` a column, ``C`` a row); the anti-windup correction
+        vanishes whenever the applied output is the unsaturated one."""
+        n = self._n
+        return (self._a[:n, :n].copy(), self._b.reshape(n, 1).copy(),
+                self._c.reshape(1, n).copy(), np.array([[self._d]]))
 
     def freq_response(self, f_hz: np.ndarray, sample_rate_hz: float) -> np.ndarray:
         """``C (zI - A)^-1 B + D`` at ``z = exp(j 2π f / f_s)`` (without anti-windup)."""

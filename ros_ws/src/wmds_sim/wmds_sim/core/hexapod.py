@@ -493,6 +493,32 @@ class Hexapod:
             saturation=flags, setpoint_held=self._held.copy())
         return self.state
 
+    def linear_step_model(self, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One DoF's linear-mode plant step as matrices, and which command each tick sees.
+
+        Returns ``(transition, tick_gamma, sources)``: the state (l, v, a, x_I, v_f) after a plant
+        step is ``transition @ x + sum_j tick_gamma[j] * c[sources[k, j]]`` while no limit acts,
+        where ``c[i]`` is the set-point passed to :meth:`step` number ``i`` and ``sources[k, j]``
+        (shape ``(steps, substeps)``) is the step whose set-point internal tick ``j`` of step
+        ``k`` applies after the interface's sample-and-hold and the dead time (``-1``: the rest
+        pose before the first sample). The sources come from running this hexapod's own
+        sample-and-hold on a copy, so they follow it exactly; rows of the state: pose 0,
+        velocity 1, acceleration 2.
+        """
+        n = self.substeps
+        phi, gamma = self._phi_modes[0], self._gamma_modes[0][:, 0]
+        powers = [np.eye(_N_STATES)]
+        for _ in range(n):
+            powers.append(phi @ powers[-1])
+        tick_gamma = np.array([powers[n - 1 - j] @ gamma for j in range(n)])
+        probe = Hexapod(self.config, self.step_s)
+        sources = np.empty((steps, n), dtype=np.int64)
+        for k in range(steps):
+            # encode the step index (the rest pose reads 0, hence the offset of one)
+            sources[k] = probe._sample_hold_and_delay(np.full(6, k + 1.0))[:, 0].astype(
+                np.int64) - 1
+        return powers[n], tick_gamma, sources
+
     def _sample_hold_and_delay(self, command: np.ndarray) -> np.ndarray:
         """Held set-points of this step's internal ticks, written to and read from the ring buffer.
 

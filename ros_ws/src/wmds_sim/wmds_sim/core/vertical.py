@@ -371,6 +371,19 @@ class VerticalModel:
         np.maximum(loads, 0.0, out=loads)
         return y
 
+    def linear_discrete(self, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The linear model of one step: ``(phi, gamma, output)``.
+
+        ``x' = phi x + gamma u`` with the inputs ``u`` (packed in :class:`VerticalInputs` order)
+        held over the step, and the deviations of the 30 outputs (:class:`VerticalOutputs`
+        order, three rows a field) from their static values ``output @ [x'; u]``. For a
+        nonlinear configuration this is its linearisation at the static load (the residual
+        forces vanish to first order there); wheel loads are not clipped at zero.
+        """
+        transition, _ = self._discrete(_check_dt(dt_s))
+        n_x = self._n_x
+        return (transition[:, :n_x].copy(), transition[:, n_x:].copy(), self._cy.copy())
+
     def _set_dt(self, dt_s: float) -> None:
         self._transition, self._gamma_residual = self._discrete(_check_dt(dt_s))
         self._last_dt = dt_s
