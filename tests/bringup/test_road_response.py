@@ -110,3 +110,21 @@ def test_the_engine_verification_reports_both_tvvs_and_their_ratio():
     # the nonlinear solid tyre and the brush-tyre platform move the TVV by a few per cent at
     # this tiny roughness (0.1 mm^3); a factor outside 0.8–1.25 would mean a modelling error
     assert 0.8 < result['ratio_engine_to_linear'] < 1.25
+
+
+def test_the_states_the_road_cannot_reach_are_dropped_without_changing_the_response():
+    loop = closed_loop(load_system_config('tyre_sprung_solid_passive'))
+    reduced = loop.reachable()
+    # passive: no feedback path, so only the vertical model and the held road remain
+    assert all(name.startswith(('vertical_', 'road_')) for name in reduced.state_names)
+    assert len(reduced.state_names) < len(loop.state_names)
+    road = 1e-3 * np.random.default_rng(4).standard_normal((400, 6))
+    full = loop
+    x_full, x_reduced = np.zeros(len(full.state_names)), np.zeros(len(reduced.state_names))
+    for k in range(road.shape[0] - 1):
+        x_full = full.transitions[k % full.period] @ x_full + full.road_input @ road[k + 1]
+        x_reduced = (reduced.transitions[k % reduced.period] @ x_reduced
+                     + reduced.road_input @ road[k + 1])
+    # the same sums without the zero terms
+    assert np.allclose(full.output @ x_full, reduced.output @ x_reduced, rtol=1e-12,
+                       atol=1e-15)

@@ -95,6 +95,23 @@ class ClosedLoop:
     def period(self) -> int:
         return len(self.transitions)
 
+    def reachable(self) -> ClosedLoop:
+        """The states the road can reach (structurally), the rest dropped.
+
+        A passive configuration's set-point history and actuator states are never excited
+        (no feedback path), so its loop shrinks to the vertical model and the held road.
+        """
+        pattern = np.zeros(self.output.shape[1], dtype=bool)
+        frontier = np.any(self.road_input != 0.0, axis=1)
+        coupling = np.any([transition != 0.0 for transition in self.transitions], axis=0)
+        while np.any(frontier & ~pattern):
+            pattern |= frontier
+            frontier = np.any(coupling[:, pattern], axis=1)
+        keep = np.flatnonzero(pattern)
+        return ClosedLoop(tuple(t[np.ix_(keep, keep)] for t in self.transitions),
+                          self.road_input[keep], self.output[:, keep],
+                          tuple(self.state_names[i] for i in keep))
+
     def spectral_radius(self) -> float:
         """Largest |eigenvalue| of the map over one period (≥ 1: the loop is unstable)."""
         product = np.eye(self.output.shape[1])
@@ -226,6 +243,7 @@ def simulate_closed_loop(loop: ClosedLoop, road: np.ndarray, *,
         msg = 'road: heights and rates must be finite'
         raise EngineError(msg)
     deviation = road - np.concatenate([road[0, :3], np.zeros(3)])
+    loop = loop.reachable()
     n = loop.output.shape[1]
     p_out = loop.output.shape[0]
     length = loop.period * block_periods
