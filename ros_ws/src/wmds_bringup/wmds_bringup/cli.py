@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     'wmds_bringup.cli_contract',
     'wmds_bringup.cli_engine',
     'wmds_bringup.cli_sweep',
+    'wmds_bringup.cli_soak',
 )
 
 

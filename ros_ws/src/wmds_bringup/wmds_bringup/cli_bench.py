@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import os
 import platform
 import sys
@@ -42,10 +43,23 @@ TARGETS: tuple[Target, ...] = (
            'weighting + running r.m.s. + TVV, 48 min, 5 channels', 500.0, True, '× real time'),
     Target('wmds_eval.bench_eval:bench_eval', 'stream_core_share_at_1khz_publish_blocks',
            'evaluator core share of one CPU at 1 kHz', 0.10, False, 'of a core'),
+    Target('wmds_bringup.bench_engine:bench_engine', 'per_configuration.min_real_time_factor',
+           'linear road response, slowest of the 12 configurations (sweep model)', 1000.0, True,
+           '× real time'),
     Target('wmds_bringup.bench_engine:bench_engine', 'linear_vectorised.real_time_factor',
-           'offline engine, linear configuration', 1000.0, True, '× real time'),
+           'offline engine, full record, linear configuration', 1000.0, True, '× real time'),
     Target('wmds_bringup.bench_engine:bench_engine', 'nonlinear_per_step.real_time_factor',
-           'offline engine, nonlinear configuration', 100.0, True, '× real time'),
+           'offline engine, full record, nonlinear configuration', 100.0, True, '× real time'),
+    Target('wmds_bringup.bench_engine:bench_engine', 'solve_ivp.speed_ratio',
+           'road response: solve_ivp wall time over ours (same linear model)', 1.0, True,
+           '×'),
+    # Single-process speed, CPU shares and peak memory per node are extra results of this suite.
+    Target('wmds_bringup.bench_graph:bench_graph', 'separate.real_time_factor',
+           'sim graph, separate processes, 1 kHz lockstep', 1.0, True, '× real time'),
+    Target('wmds_bringup.bench_graph:bench_graph', 'separate.graph_to_ceiling',
+           'sim graph steps/s over ping-pong round trips/s', 0.5, True, 'of the ceiling'),
+    Target('wmds_bringup.bench_graph:bench_graph', 'dropped_messages',
+           'messages lost by recorder and evaluator', 0.0, False, 'messages'),
 )
 
 
@@ -59,6 +73,16 @@ def _machine() -> dict[str, Any]:
         pass
     return {'cpu': model or platform.processor(), 'cores': os.cpu_count(),
             'python': platform.python_version(), 'machine': platform.machine()}
+
+
+def _ratio(value: float, target: Target) -> float:
+    """Measured over target (or target over measured when lower is better); ≥ 1 meets it."""
+    if target.higher_is_better:
+        return value / target.target
+    if value > 0:
+        return target.target / value
+    # Nothing measured where nothing is allowed (dropped messages): met exactly.
+    return 1.0 if target.target == 0 else math.inf
 
 
 def run_benchmarks(suites: list[str] | None = None) -> dict[str, Any]:
@@ -83,7 +107,7 @@ def run_benchmarks(suites: list[str] | None = None) -> dict[str, Any]:
         for part in target.key.split('.'):
             value = value[part]
         value = float(value)
-        ratio = value / target.target if target.higher_is_better else target.target / value
+        ratio = _ratio(value, target)
         rows.append({'label': target.label, 'value': value, 'target': target.target,
                      'unit': target.unit, 'higher_is_better': target.higher_is_better,
                      'ratio': ratio, 'met': ratio >= 1.0})

@@ -10,13 +10,19 @@ Supervision rules:
 - Each node's stdout and stderr go to ``<run_dir>/logs/<node>.log``.
 - Nodes listed in ``start_last`` (the plant, the time master) start once every other node has
   written its ready marker ``<run_dir>/ready/<node>`` (all its subscriptions exist).
-- A node that dies while the others run is reported at once; the others keep running (they
-  detect the stale input themselves and go to their safe states).
+- A node that dies while the others run is reported at once (``node <name> died (SIGKILL)``,
+  ``node <name> died (exit status 3)``); the others keep running (they detect the stale input
+  themselves and go to their safe states).
 - When a node listed in ``end_with`` exits with status 0, or on SIGINT/SIGTERM, every remaining
   node gets SIGINT, then SIGTERM after ``shutdown_timeout_s``, then SIGKILL; the nodes listed in
   ``stop_last`` (the recorder) only once all the others have ended.
-- Exit status: 0 if every node ended cleanly; otherwise ``10 + index`` of the first node (in the
-  node set's order) that failed, and the summary names it.
+- When a node listed in ``end_with`` dies (the plant: the run can never reach its end), the
+  others keep running for ``end_node_failure_grace_s`` so they report the stale input and the
+  hexapod controller ramps to neutral, then they are shut down as above.
+- Exit status: 0 if every node ended cleanly; otherwise ``10 + index`` (in the node set's order)
+  of the node that failed first in time (a node that died while the graph ran comes before one
+  that failed during the shutdown it caused), and the summary names it:
+  ``node plant died (SIGKILL); ...`` or ``node crasher failed (crasher: exit status 3); ...``.
 """
 
 from __future__ import annotations
@@ -48,6 +54,11 @@ __all__ = [
 ]
 
 FAILED_NODE_EXIT_BASE = 10
+#: Wall time the survivors of a dead ``end_with`` node keep running before the shutdown: enough
+#: for two 1-Hz diagnostics reports after the 1 s input staleness of the nodes and for the
+#: hexapod controller's lockstep ramp to neutral (it starts 2 x plant.lockstep_timeout_s after
+#: the last sample; see docs/node-graph.md#faults-and-bad-input).
+END_NODE_FAILURE_GRACE_S = 5.0
 _NODESET_KEYS = {'schema_version', 'description', 'nodes', 'end_with', 'start_last',
                  'stop_last'}
 _NODE_KEYS = {'package', 'executable', 'sections', 'parameters'}
@@ -211,6 +222,11 @@ def _describe_status(status: int | None) -> str:
     return f'exit status {status}'
 
 
+def _death_cause(status: int) -> str:
+    """``SIGKILL`` for a signal, ``exit status 3`` otherwise."""
+    return signal.Signals(-status).name if status < 0 else f'exit status {status}'
+
+
 def _start(name: str, command: list[str], processes: dict[str, subprocess.Popen[bytes]],
            log_files: dict[str, Any], logs: Path, environment: Mapping[str, str],
            report: Callable[[str], None]) -> None:
@@ -237,6 +253,7 @@ def _wait_until_ready(names: list[str], run_dir: Path,
 def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
            single_process: bool = False, shutdown_timeout_s: float = 10.0,
            ready_timeout_s: float = 60.0,
+           end_node_failure_grace_s: float = END_NODE_FAILURE_GRACE_S,
            on_event: Callable[[str], None] | None = None,
            poll: Callable[[], None] | None = None,
            env: Mapping[str, str] | None = None) -> LaunchResult:
@@ -258,6 +275,7 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
     processes: dict[str, subprocess.Popen[bytes]] = {}
     log_files = {}
     stop_requested = []
+    died_while_running: list[str] = []
 
     def request_stop(signum: int, _frame: object) -> None:
         stop_requested.append(signum)
@@ -276,15 +294,27 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
             _start(name, units[name], processes, log_files, logs, environment, report)
         reported_dead: set[str] = set()
         end_units = set(nodeset.end_with) if not single_process else {'composed'}
+        end_failed_at: float | None = None
         while not stop_requested:
             for name, process in processes.items():
                 status = process.poll()
                 if status is not None and name not in reported_dead:
                     reported_dead.add(name)
-                    report(f'{name} ended: {_describe_status(status)}')
+                    if status == 0:
+                        report(f'{name} ended: {_describe_status(status)}')
+                    else:
+                        died_while_running.append(name)
+                        report(f'node {name} died ({_death_cause(status)})')
+                        if name in end_units and end_failed_at is None:
+                            end_failed_at = time.monotonic()
+                            report(f'{name} ends the run: shutting down the others in '
+                                   f'{end_node_failure_grace_s:g} s')
             if any(processes[name].poll() == 0 for name in end_units if name in processes):
                 break
             if len(reported_dead) == len(processes):
+                break
+            if end_failed_at is not None and \
+                    time.monotonic() - end_failed_at >= end_node_failure_grace_s:
                 break
             if poll is not None:
                 poll()
@@ -304,14 +334,18 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
             handle.close()
     statuses = {name: process.returncode for name, process in processes.items()}
     order = list(units)
-    failed = tuple(name for name in order if statuses[name] not in (0,))
+    failed = tuple(died_while_running) + tuple(
+        name for name in order if statuses[name] not in (0,) and name not in died_while_running)
     if not failed:
         return LaunchResult(0, statuses, (), 'all nodes ended cleanly')
     first = failed[0]
     index = order.index(first)
     summary = '; '.join(f'{name}: {_describe_status(statuses[name])}' for name in failed)
+    killed = statuses[first] is not None and statuses[first] < 0
+    head = f'node {first} died ({_death_cause(statuses[first])})' if killed else \
+        f'node {first} failed'
     return LaunchResult(FAILED_NODE_EXIT_BASE + index, statuses, failed,
-                        f'node {first} failed ({summary}); logs in {logs}')
+                        f'{head} ({summary}); logs in {logs}')
 
 
 def _shutdown(processes: Mapping[str, subprocess.Popen[bytes]], timeout_s: float,

@@ -40,7 +40,9 @@ class RecorderConfig:
 
 class RecorderNode(Node):
     def __init__(self, node_name: str = 'recorder') -> None:
-        super().__init__(node_name)
+        # No parameter services: six services in the executor's wait set, which is rebuilt for
+        # every wait (the parameters are read-only and written in the run's parameter file).
+        super().__init__(node_name, start_parameter_services=False)
         self.run = declare_config(self, RunConfig, prefix='run.')
         self.config = declare_config(self, RecorderConfig)
         if not self.run.directory:
@@ -66,7 +68,7 @@ class RecorderNode(Node):
                                          contract.qos[spec.qos])
             self._recording_subscriptions.append(subscribe(
                 self, topic, lambda data, channel=channel: self._write(channel, data),
-                contract=contract, raw=True, depth=RECORDER_QUEUE_DEPTH))
+                contract=contract, raw=True, depth=RECORDER_QUEUE_DEPTH, drain=True))
         # Steady time: the flush bounds wall-clock loss on SIGKILL, whatever simulated time does.
         self.create_timer(self.config.flush_period_s, self.bag.flush_if_due,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))

@@ -27,13 +27,20 @@ and frame, NaN/Inf, stamps going backwards); rejected samples are counted in ``/
 never reach the core.
 
 Lockstep: one set-point per 1-ms grid stamp from the first accepted subject sample on, in stamp
-order. A subject stamp whose sample was rejected (a later one has arrived, so it can never come)
-is stepped with ``valid = False`` (the core holds the command and, after ``stale_timeout_s`` of
-such steps, ramps to neutral); another required input whose sample was rejected is replaced by its
-last accepted sample (counted ``held``). Gaps longer than :data:`MAX_FILL_STEPS` are not filled
-(counted). When the plant's stream stops, the node publishes nothing for stamps it has no input
-for; a steady (wall-clock) timer reports the input stale in diagnostics after
-``hexapod_controller.stale_timeout_s``.
+order. Of two samples of one input with one stamp the first wins (the second is dropped and counted
+``late``), so the outcome does not depend on delivery timing. A subject stamp whose sample was
+rejected (a later one has arrived, so it can never come) is stepped with ``valid = False`` (the
+core holds the command and, after ``stale_timeout_s`` of such steps, ramps to neutral); another
+required input whose sample was rejected is replaced by its last accepted sample (counted
+``held``). Gaps longer than :data:`MAX_FILL_STEPS` are not filled (counted). When the plant's
+stream stops, the node publishes nothing for stamps it has no input for; a steady (wall-clock)
+timer reports the input stale in diagnostics after ``hexapod_controller.stale_timeout_s``. A plant
+that is alive steps at least once per ``plant.lockstep_timeout_s`` (it holds missing commands), so
+after :data:`TIME_MASTER_LOST_TIMEOUTS` such timeouts of silence before the end of the run the time
+master is taken as lost: the node then steps the core with ``valid = False`` at the controller
+rate, as in realtime, so the set-point ramps to neutral within the hexapod limits (stamps continue
+the 1-ms grid from the last output). A subject sample newer than the last output ends that; older
+ones are dropped (``late``).
 
 Realtime (hardware in the loop): every accepted subject sample is stepped at once with the newest
 other inputs. If no valid subject sample arrives for ``stale_timeout_s`` of wall time, the steady
@@ -100,6 +107,10 @@ TILT_BOUNDS = {'angle': (-0.7, 0.7), 'rate': (-5.0, 5.0)}
 MAX_FILL_STEPS = 1000
 #: Period of the steady watchdog timer (wall clock).
 WATCHDOG_PERIOD_S = 0.005
+#: Lockstep: plant lockstep timeouts of subject silence after which the plant is taken as dead.
+#: Two, because a live plant steps (holding commands) once per timeout at the slowest, and
+#: ordinary scheduling hiccups of a loaded machine last about 0.1 s.
+TIME_MASTER_LOST_TIMEOUTS = 2.0
 _ZERO3 = (0.0, 0.0, 0.0)
 _GRAVITY3 = (0.0, 0.0, 9.80665)
 
@@ -215,8 +226,12 @@ class HexapodControllerNode(Node):
                 raise ConfigError(msg) from None
             self.wheels = np.array(self.vehicle.wheel_positions_m())
         self.counts = {'steps': 0, 'invalid_steps': 0, 'off_grid': 0, 'gaps_not_filled': 0,
-                       'late': 0, 'safe_steps': 0, 'stale_events': 0,
-                       **{f'held {topic}': 0 for topic in self.inboxes if topic != 'imu/subject'}}
+                       'late': 0, 'safe_steps': 0, 'stale_events': 0, 'time_master_lost': 0,
+                       **{f'held {topic}': 0 for topic in self.inboxes if topic != 'imu/subject'},
+                       **{f'late {topic}': 0 for topic in self.inboxes if topic != 'imu/subject'}}
+        self._last_pushed_ns: dict[str, int] = {}
+        # (wall time, last output stamp) when the lockstep time master was taken as lost.
+        self._master_lost_at: tuple[float, int] | None = None
         self._next_ns: int | None = None       # next grid stamp to compute (lockstep)
         self._last_subject_ns: int | None = None
         self._last_output_ns: int | None = None
@@ -238,8 +253,8 @@ class HexapodControllerNode(Node):
                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.diagnostics = DiagnosticsPublisher(self)
         for topic, guard in self.input_guards.items():
-            self.diagnostics.add(f'{topic} input', lambda guard=guard: guard_status(
-                guard, self._now_ns()))
+            self.diagnostics.add(f'{topic} input', lambda topic=topic, guard=guard: guard_status(
+                guard, self._now_ns(), **self._dropped(topic)))
         self.diagnostics.add('safety', self._safety_status)
         self.diagnostics.add('lockstep', self._lockstep_status)
         self.get_logger().info(
@@ -249,6 +264,12 @@ class HexapodControllerNode(Node):
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
+
+    def _dropped(self, topic: str) -> dict[str, int]:
+        """The node's own drop counters of one input (for its diagnostics status)."""
+        if topic == 'imu/subject':
+            return {'off_grid': self.counts['off_grid'], 'late': self.counts['late']}
+        return {'late': self.counts[f'late {topic}']}
 
     # -- inputs --------------------------------------------------------------------------------
 
@@ -260,9 +281,20 @@ class HexapodControllerNode(Node):
             return None
         return stamp
 
+    def _admit(self, topic: str, stamp: int | None) -> bool:
+        """A screened sample of a non-trigger input, unless its stamp repeats (first wins)."""
+        if stamp is None:
+            return False
+        last = self._last_pushed_ns.get(topic)
+        if last is not None and stamp <= last:
+            self.counts[f'late {topic}'] += 1
+            return False
+        self._last_pushed_ns[topic] = stamp
+        return True
+
     def _on_imu(self, topic: str, message: Any) -> None:
         stamp = self._screen(topic, message, imu_values(message))
-        if stamp is None:
+        if not self._admit(topic, stamp):
             return
         a, w = message.linear_acceleration, message.angular_velocity
         self.inboxes[topic].push(stamp, _Imu((a.x, a.y, a.z), (w.x, w.y, w.z)))
@@ -277,7 +309,7 @@ class HexapodControllerNode(Node):
                                                        + q.w * q.w),
                   'velocity.linear': (v.x, v.y, v.z), 'velocity.angular': (w.x, w.y, w.z)}
         stamp = self._screen('hexapod/state', message, values)
-        if stamp is None:
+        if not self._admit('hexapod/state', stamp):
             return
         pose = (p.x, p.y, p.z, *rpy_from_quaternion(q.x, q.y, q.z, q.w))
         self.inboxes['hexapod/state'].push(stamp, _State(pose, (v.x, v.y, v.z, w.x, w.y, w.z)))
@@ -288,7 +320,7 @@ class HexapodControllerNode(Node):
         values = {'angle': (message.roll_rad, message.pitch_rad),
                   'rate': (message.roll_rate_radps, message.pitch_rate_radps)}
         stamp = self._screen('motion/tilt', message, values)
-        if stamp is None:
+        if not self._admit('motion/tilt', stamp):
             return
         self.inboxes['motion/tilt'].push(stamp, (message.roll_rad, message.pitch_rad,
                                                  message.roll_rate_radps,
@@ -298,7 +330,7 @@ class HexapodControllerNode(Node):
 
     def _on_odom(self, message: Any) -> None:
         stamp = self._screen('odom', message, odom_values(message))
-        if stamp is None:
+        if not self._admit('odom', stamp):
             return
         pose, twist = message.pose.pose, message.twist.twist
         q = pose.orientation
@@ -318,10 +350,15 @@ class HexapodControllerNode(Node):
         if self._last_subject_ns is not None and stamp <= self._last_subject_ns:
             self.counts['late'] += 1   # a repeated stamp: the first sample wins
             return
-        if not self.lockstep and self._last_output_ns is not None and \
-                stamp <= self._last_output_ns:
+        ramped = not self.lockstep or self._master_lost_at is not None
+        if ramped and self._last_output_ns is not None and stamp <= self._last_output_ns:
             self.counts['late'] += 1   # the watchdog already stepped past it
             return
+        if self._master_lost_at is not None:
+            # The time master is back: lockstep resumes after the ramp's last output.
+            self._master_lost_at = None
+            self._next_ns = stamp
+            self.inboxes['imu/subject'].take(stamp)
         self._last_subject_ns = stamp
         self._last_subject_wall = time.monotonic()
         self._input_stale = False
@@ -354,6 +391,7 @@ class HexapodControllerNode(Node):
                 if topic == 'imu/subject':
                     continue
                 if not self.required[topic]:
+                    inbox.take(step)   # unread input (e.g. imu/base outside olc): keep it empty
                     others[topic] = inbox.default
                     continue
                 sample, was_held = inbox.take_or_hold(step)
@@ -416,18 +454,40 @@ class HexapodControllerNode(Node):
             self.get_logger().warning(
                 f'imu/subject stale: no valid sample for {silent_s:.3f} s'
                 + ('' if self.lockstep else '; ramping the hexapod to neutral'))
-        if self.lockstep or self._last_output_ns is None:
+        if self._last_output_ns is None:
             return
-        # Realtime: the controller periods that elapsed since the last step, stepped invalid so
-        # the supervisor ramps to neutral at the controller rate.
-        due_ns = self._last_subject_ns + round(silent_s * _NS)
+        if self.lockstep:
+            due_ns = self._lockstep_ramp_due_ns(silent_s)
+            if due_ns is None:
+                return
+        else:
+            due_ns = self._last_subject_ns + round(silent_s * _NS)
+        # The controller periods that elapsed since the last step, stepped invalid so the
+        # supervisor ramps to neutral at the controller rate.
         steps = min((due_ns - self._last_output_ns) // self.period_ns, MAX_FILL_STEPS)
         hold = self.inboxes['imu/subject'].default   # not read: the step is invalid
         for _ in range(int(steps)):
             step = self._last_output_ns + self.period_ns
-            others = {topic: inbox.take(step) for topic, inbox in self.inboxes.items()
-                      if topic != 'imu/subject'}
+            # Lockstep inboxes would wait for samples that never come: use the last ones.
+            others = {topic: inbox.hold_last() if self.lockstep else inbox.take(step)
+                      for topic, inbox in self.inboxes.items() if topic != 'imu/subject'}
             self._step(step, hold, False, others)
+
+    def _lockstep_ramp_due_ns(self, silent_s: float) -> int | None:
+        """Stamp the lockstep ramp has reached by now, or None while the plant may be alive."""
+        if self._master_lost_at is None:
+            run_end_ns = round(self.run.duration_s * _NS)
+            finished = run_end_ns > 0 and self._last_subject_ns is not None and \
+                self._last_subject_ns >= run_end_ns - self.period_ns
+            if finished or silent_s <= TIME_MASTER_LOST_TIMEOUTS * self.plant.lockstep_timeout_s:
+                return None
+            self._master_lost_at = (time.monotonic(), self._last_output_ns)
+            self.counts['time_master_lost'] += 1
+            self.get_logger().error(
+                f'imu/subject silent for {silent_s:.1f} s: the plant is taken as lost; ramping '
+                'the hexapod to neutral')
+        lost_wall, lost_ns = self._master_lost_at
+        return lost_ns + round((time.monotonic() - lost_wall) * _NS)
 
     # -- diagnostics ---------------------------------------------------------------------------
 
@@ -441,8 +501,10 @@ class HexapodControllerNode(Node):
         values['stale events'] = str(self.counts['stale_events'])
         values['parameter file'] = str(self.parameter_file)
         values['design matches the plant'] = 'no' if self.design_mismatch else 'yes'
+        values['time master lost'] = 'yes' if self._master_lost_at is not None else 'no'
         if self._input_stale:
-            what = 'no output (lockstep)' if self.lockstep else 'ramping to neutral'
+            ramping = not self.lockstep or self._master_lost_at is not None
+            what = 'ramping to neutral' if ramping else 'no output (lockstep)'
             return 'error', f'imu/subject stale: {what}', values
         if self.controller.supervisor.safe:
             return 'warn', f'safe state: {info["state"]} ({info["reason"]})', values

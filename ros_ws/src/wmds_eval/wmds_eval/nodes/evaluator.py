@@ -182,11 +182,12 @@ class EvaluatorNode(Node):
                         for topic in ('evaluation/vibration', 'evaluation/weber')}
         self.outputs = ContractPublishers(self, 'evaluator', contract=contract)
         self._input_subscriptions = [
-            subscribe(self, IMU_TOPIC, self._on_imu, contract=contract, depth=QUEUE_DEPTH)]
+            subscribe(self, IMU_TOPIC, self._on_imu, contract=contract, depth=QUEUE_DEPTH,
+                      drain=True)]
         for topic in REFERENCE_TOPICS:
             self._input_subscriptions.append(subscribe(
                 self, topic, lambda message, topic=topic: self._on_reference(topic, message),
-                contract=contract, depth=QUEUE_DEPTH))
+                contract=contract, depth=QUEUE_DEPTH, drain=True))
         self.diagnostics = DiagnosticsPublisher(self)
         for topic in self.input_guards:
             self.diagnostics.add(f'{topic} input', lambda topic=topic: self._input_status(topic))
@@ -389,6 +390,7 @@ class EvaluatorNode(Node):
         stale = guard.is_stale(self.get_clock().now().nanoseconds)
         values['stale'] = 'yes' if stale else 'no'
         bad = guard.rejected_total + self.dropped[topic]
+        values['rejected or dropped'] = str(bad)
         if guard.accepted == 0:
             return 'stale', 'no sample accepted yet', values
         level = 'warn' if bad or stale or self.held.get(topic, 0) else 'ok'

@@ -22,9 +22,16 @@ docs/hexapod-and-platform.md#plant-node):
   time has advanced, with the newest command of every input; nothing waits.
 - **Screening.** Every command goes through an :class:`InputGuard` (contract frame and bounds,
   finite values, stamps not backwards) and the core's command checks. A rejected command with a
-  usable stamp (on its period grid, newer than the last one, not from the future) is replaced
-  at that stamp by the last accepted command, so the lockstep does not stall on garbage; both the
-  rejection and the replacement are counted in ``/diagnostics``. Nothing rejected is integrated.
+  usable stamp (on its period grid, newer than the last one, not from the future) is replaced at
+  that stamp by the last accepted command, so the lockstep does not stall on garbage; both the
+  rejection and the replacement are counted in ``/diagnostics``. Nothing rejected is integrated. A
+  step whose command can never come (a newer one is there: it was rejected for its stamp or lost)
+  holds the last one without waiting for the timeout (counted). Of two samples with one stamp the
+  first wins (the second is dropped and counted), so the outcome does not depend on delivery
+  timing.
+- **Staleness.** An input is reported stale once it is due and no sample was accepted for 0.1 s
+  of simulated time or for ``plant.lockstep_timeout_s`` of wall time (a dead producer stops
+  simulated time in lockstep, so only the wall clock notices it).
 - **End.** At ``run.duration_s`` (> 0) of simulated time the node waits (bounded) until its
   reliable publications are acknowledged, then sets ``run_complete``; ``close()`` writes the
   publication counts to ``<run.directory>/published/<node>.json``.
@@ -112,19 +119,29 @@ class _Input:
         self.guard = guard
         self.last_accepted = default
         self.last_pushed_ns = -1
+        self.last_accept_wall_ns: int | None = None
         self.core_rejected = 0
+        self.repeated = 0
         self.last_core_rejection = ''
         self.replaced = 0
+        self.skipped = 0
         self.held_steps = 0
         self.timeouts = 0
+
+    @property
+    def rejected_or_dropped(self) -> int:
+        return self.guard.rejected_total + self.core_rejected + self.repeated
 
     def summary(self) -> dict[str, str]:
         values = self.guard.summary()
         values['rejected by plant checks'] = str(self.core_rejected)
+        values['repeated or older stamps dropped'] = str(self.repeated)
+        values['rejected or dropped'] = str(self.rejected_or_dropped)
         if self.last_core_rejection:
             values['last plant-check rejection'] = self.last_core_rejection
         values['rejected samples replaced by the last accepted one'] = str(self.replaced)
         values['steps with the last command held (lockstep timeout)'] = str(self.held_steps)
+        values['steps with the last command held (sample rejected)'] = str(self.skipped)
         return values
 
 
@@ -351,7 +368,14 @@ class PlantNode(Node):
             except (PlantInputError, HexapodError) as err:
                 item.core_rejected += 1
                 item.last_core_rejection = f'{item.topic}: {err}'
-        if sample is None:
+        if sample is not None:
+            if stamp_ns <= item.last_pushed_ns:
+                # A repeated stamp (or one a replacement already took): the first sample wins.
+                item.repeated += 1
+                return
+            item.last_accepted = sample
+            item.last_accept_wall_ns = time.monotonic_ns()
+        else:
             # Rejected. Garbage with a usable stamp is replaced by the last accepted sample, so
             # the lockstep does not wait for a sample that will never come; samples rejected
             # for their stamp are dropped.
@@ -362,10 +386,7 @@ class PlantNode(Node):
                 return
             sample = item.last_accepted
             item.replaced += 1
-        else:
-            item.last_accepted = sample
-        if stamp_ns > item.last_pushed_ns:
-            item.last_pushed_ns = stamp_ns
+        item.last_pushed_ns = stamp_ns
         item.inbox.push(stamp_ns, sample)
         if self._started:
             self._advance()
@@ -414,18 +435,20 @@ class PlantNode(Node):
                                      for publisher in self._trigger_publishers)
 
     def _ready(self, step_ns: int) -> bool:
-        return self.setpoint.inbox.ready(step_ns) and self.motion.inbox.ready(step_ns)
+        """Every input's sample for the step is there, or can never come (a newer one is)."""
+        return all(item.inbox.take_or_hold(step_ns)[0] is not MISSING for item in self.inputs)
 
     def _advance(self) -> None:
         while not self.run_complete and self._ready(self.steps * self.step_ns):
             self._step()
 
     def _take(self, item: _Input, step_ns: int) -> Any:
-        sample = item.inbox.take(step_ns)
+        sample, never_came = item.inbox.take_or_hold(step_ns)
         if sample is MISSING:
             item.held_steps += 1
             item.timeouts += 1
             return item.inbox.hold_last()
+        item.skipped += int(never_came)
         return sample
 
     def _step(self) -> None:
@@ -511,13 +534,16 @@ class PlantNode(Node):
     # -- diagnostics --------------------------------------------------------------------------
 
     def _input_status(self, item: _Input) -> tuple[str, str, dict[str, str]]:
-        rejected = item.guard.rejected_total + item.core_rejected
+        rejected = item.rejected_or_dropped
         now_ns = self.steps * self.step_ns
-        # Stale: no accepted sample for 0.1 s of simulated time although the input is due.
+        # Stale: the input is due and nothing was accepted for 0.1 s of simulated time, or for
+        # the lockstep timeout of wall time (a dead producer stops simulated time in lockstep).
+        silent_ns = time.monotonic_ns() - (item.last_accept_wall_ns or self._start_wall_ns)
         stale = (self._started and item.inbox.required_stamp(now_ns) is not None
-                 and item.guard.is_stale(now_ns))
+                 and (item.guard.is_stale(now_ns)
+                      or silent_ns > self.config.lockstep_timeout_s * 1e9))
         values = item.summary()
-        values['stale'] = str(stale)
+        values['stale'] = 'yes' if stale else 'no'
         level = 'warn' if rejected or item.held_steps or stale else 'ok'
         message = (f'{rejected} rejected, {item.replaced} replaced, {item.held_steps} held'
                    f'{", stale" if stale else ""}'

@@ -65,12 +65,17 @@ def outputs_status(outputs: ContractPublishers) -> tuple[str, str, dict[str, str
 
 
 def guard_status(guard: InputGuard, now_ns: int, **extra: int) -> tuple[str, str, dict[str, str]]:
-    """Diagnostics source of one screened input (plus node-side drop counters)."""
+    """Diagnostics source of one screened input (plus node-side drop counters).
+
+    ``rejected or dropped`` is the one number every node reports per input: samples the guard
+    rejected plus those the node dropped itself (``extra``: off the grid, a repeated stamp).
+    """
     values = guard.summary()
     values.update({key.replace('_', ' '): str(value) for key, value in extra.items()})
     stale = guard.is_stale(now_ns)
     values['stale'] = 'yes' if stale else 'no'
     dropped = guard.rejected_total + sum(extra.values())
+    values['rejected or dropped'] = str(dropped)
     message = f'{guard.accepted} accepted, {dropped} rejected or dropped'
     if guard.accepted == 0:
         return 'stale', 'no sample accepted yet', values

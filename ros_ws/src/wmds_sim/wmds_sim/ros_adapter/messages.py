@@ -24,6 +24,10 @@ QUATERNION_NORM_KEY = 'pose.pose.orientation (norm)'
 QUATERNION_NORM_BOUNDS = (0.99, 1.01)
 #: Wall time without an accepted odometry sample after which the input is reported stale.
 ODOM_STALE_AFTER_S = 1.0
+#: Plausible yaw (and roll, pitch) rate of the platform until the contract states one for the
+#: odometry twist: the IMUs' angular-rate bound, which the platform's body rates cannot exceed.
+ODOM_ANGULAR_KEY = 'twist.twist.angular'
+ODOM_ANGULAR_BOUNDS = (-10.0, 10.0)
 
 
 def stamp_ns(stamp: Any) -> int:
@@ -58,7 +62,9 @@ def odom_values(message: Any) -> dict[str, tuple[float, ...] | float]:
 
 
 def odom_guard(name: str = 'odom') -> InputGuard:
-    """The screening of ``odom``: contract bounds and frame plus the quaternion norm."""
+    """The screening of ``odom``: contract bounds and frame, the quaternion norm, the rates."""
     spec = load_contract().topic('odom')
-    return InputGuard(name, bounds={**spec.plausible, QUATERNION_NORM_KEY: QUATERNION_NORM_BOUNDS},
+    bounds = {ODOM_ANGULAR_KEY: ODOM_ANGULAR_BOUNDS, **spec.plausible,
+              QUATERNION_NORM_KEY: QUATERNION_NORM_BOUNDS}
+    return InputGuard(name, bounds=bounds,
                       stale_after_s=ODOM_STALE_AFTER_S, expected_frame=spec.frame_id)

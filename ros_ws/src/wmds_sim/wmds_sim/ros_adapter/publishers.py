@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 
 from wmds_sim.ros_adapter.contract import Contract, load_contract, qos_profile
@@ -48,8 +49,14 @@ class ContractPublishers:
         self._publishers: dict[str, _CountingPublisher] = {}
         for name in wanted:
             spec = self._contract.topic(name)
+            # No QoS-event handlers (rclpy's default: two per publisher, incompatible QoS and
+            # type, each a waitable that every executor wait enters, sizes and polls: about
+            # a fifth of the plant's executor overhead). Contract QoS and types are compatible
+            # among wmds nodes; a foreign reader with incompatible QoS or type is reported by
+            # the subscription side, which keeps its handlers (subscribe()).
             self._publishers[name] = _CountingPublisher(node.create_publisher(
-                message_type(spec.type), name, qos_profile(spec.qos, self._contract)))
+                message_type(spec.type), name, qos_profile(spec.qos, self._contract),
+                event_callbacks=PublisherEventCallbacks(use_default_callbacks=False)))
 
     def __getitem__(self, topic: str) -> _CountingPublisher:
         return self._publishers[topic]
@@ -68,12 +75,38 @@ class ContractPublishers:
         (folder / f'{self._node.get_name()}.json').write_text(json.dumps(resolved, indent=2))
 
 
+DRAIN_LIMIT = 200
+"""Most messages one drained callback takes, so that timers and stop requests still run."""
+
+
 def subscribe(node: Node, topic: str, callback: Any, *, contract: Contract | None = None,
-              raw: bool = False, depth: int | None = None) -> Any:
-    """Subscribe to a contract topic with its type and QoS (``depth`` overrides the queue)."""
+              raw: bool = False, depth: int | None = None, drain: bool = False) -> Any:
+    """Subscribe to a contract topic with its type and QoS (``depth`` overrides the queue).
+
+    With ``drain``, each callback of the executor also takes what else is queued on the
+    subscription (up to :data:`DRAIN_LIMIT` messages) and calls ``callback`` for each, in
+    order: rclpy's executor takes one message per subscription per wait, and rebuilding its
+    wait set costs more than a consumer's (recorder, evaluator) whole work on a message.
+    """
     contract = contract or load_contract()
     spec = contract.topic(topic)
     qos = qos_profile(spec.qos, contract)
     if depth is not None:
         qos.depth = depth
-    return node.create_subscription(message_type(spec.type), topic, callback, qos, raw=raw)
+    msg_type = message_type(spec.type)
+    if not drain:
+        return node.create_subscription(msg_type, topic, callback, qos, raw=raw)
+    created: list[Any] = []
+
+    def take_queued(message: Any) -> None:
+        callback(message)
+        handle = created[0].handle
+        with handle:
+            for _ in range(DRAIN_LIMIT):
+                taken = handle.take_message(msg_type, raw)
+                if taken is None:
+                    return
+                callback(taken[0])
+
+    created.append(node.create_subscription(msg_type, topic, take_queued, qos, raw=raw))
+    return created[0]

@@ -9,11 +9,12 @@ for example the recorder closes its bag.
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from collections.abc import Sequence
 
 import rclpy
 from rclpy.signals import SignalHandlerOptions
@@ -111,6 +112,28 @@ def spin_nodes(nodes: Sequence[Node], *, end_with: Sequence[Node] = (),
     return next((code for code in codes if code), 0)
 
 
+PROFILE_ENV = 'WMDS_PROFILE_DIR'
+
+
+def _profiled(spin: Callable[[], int], name: str) -> int:
+    """Run ``spin`` under cProfile when ``$WMDS_PROFILE_DIR`` is set: ``<dir>/<name>.prof``.
+
+    How the graph's speed was profiled (docs/node-graph.md#speed); py-spy is not available.
+    """
+    directory = os.environ.get(PROFILE_ENV)
+    if not directory:
+        return spin()
+    import cProfile
+
+    # CPU time, not wall time: on a busy machine wall time mostly measures the other processes.
+    profile = cProfile.Profile(time.process_time)
+    try:
+        return profile.runcall(spin)
+    finally:
+        Path(directory).mkdir(parents=True, exist_ok=True)
+        profile.dump_stats(str(Path(directory) / f'{name}.prof'))
+
+
 def main_for(node_class: type[Node], default_name: str, args: Sequence[str] | None = None) -> int:
     """The ``main()`` of a node module: init, construct, spin, clean up."""
     stop = StopRequest()
@@ -122,4 +145,4 @@ def main_for(node_class: type[Node], default_name: str, args: Sequence[str] | No
         print(f'ERROR: {default_name}: invalid configuration: {err}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    return spin_nodes([node], end_with=[node], stop=stop)
+    return _profiled(lambda: spin_nodes([node], end_with=[node], stop=stop), node.get_name())
