@@ -483,3 +483,34 @@ def test_the_report_shows_the_engine_verification_of_the_linear_model():
     assert 'first 30 s of the course' in lines
     assert re.search(r'\| suspension_solid_clc \| 0.7 \| 500 \| 0.0152 \| 0.0149 \| 1.020 \| '
                      r'1.000 \| roll acceleration: 3 steps \|', lines)
+
+
+def test_the_hexapod_requirements_give_the_roughness_where_the_first_limit_is_reached():
+    def row(phi_cm3, shares):
+        return {'phi_cm3': phi_cm3, 'on_acceptable_surface': {'hexapod': {
+            key: {'share_of_limit': share} for key, share in shares.items()}}}
+
+    configurations = {'suspension_solid_clc': {'scalings': {'0.7': {'exceedances': {'0': {
+        'phi_mm3': {'geometric_mean': 400.0}, 'statuses': ['converged'],
+        'per_seed': [row(0.4, {'roll_acceleration': 0.05, 'heave_pose': 0.01}),
+                     row(0.4, {'roll_acceleration': 0.10, 'heave_pose': 0.01})]}}}}}}
+    lines = '\n'.join(sweep_module._hexapod_requirements(configurations))
+    # requirements grow with sqrt(Phi): a share s at 400 mm^3 reaches the limit at 400 / s^2;
+    # seeds 160 000 and 40 000 mm^3, geometric mean 80 000
+    assert re.search(r'\| suspension_solid_clc \| 400 \| roll_acceleration 7.5% \| '
+                     r'8e\+04 \(roll_acceleration\) \|', lines)
+
+
+def test_the_report_can_be_rebuilt_from_a_saved_document(tmp_path, capsys):
+    result = run_task(fake_task(), None, evaluator=fake_evaluator([]))
+    document = aggregate([result])
+    saved = tmp_path / 'sweep.json'
+    saved.write_text(json.dumps(document))
+    args = parse('--from-json', str(saved), '--report', str(tmp_path / 'r.md'), '--no-tables')
+    assert args.func(args) == 0
+    assert '## Table 9-1' in (tmp_path / 'r.md').read_text()
+    other = tmp_path / 'other.json'
+    other.write_text('{"format": "something else"}')
+    args = parse('--from-json', str(other))
+    assert args.func(args) == 1
+    assert "not a sweep document (format 'something else'" in capsys.readouterr().out

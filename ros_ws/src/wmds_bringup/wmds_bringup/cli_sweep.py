@@ -62,6 +62,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--json', metavar='FILE', help='write every number to FILE')
     parser.add_argument('--report', metavar='FILE',
                         help='write the reproduction report (markdown) to FILE')
+    parser.add_argument('--from-json', dest='from_json', metavar='FILE',
+                        help='no runs: rebuild the report (--report) and the summary from a '
+                             'document written by --json')
     parser.add_argument('--no-tables', dest='tables', action='store_false',
                         help='leave Tables 7-1/8-1 (controller design, ~5 s) out of the report')
     parser.set_defaults(func=_sweep)
@@ -115,6 +118,8 @@ def _sweep(args: Any) -> int:
     )
 
     start = time.perf_counter()
+    if args.from_json:
+        return _from_json(args)
     try:
         names = select_configurations(args.configs)
         scalings = _floats(args.scalings, '--scalings')
@@ -144,12 +149,13 @@ def _sweep(args: Any) -> int:
         document = aggregate(results, settings=settings,
                              wall_time_s=time.perf_counter() - start,
                              verification=verification)
+        document['command'] = 'wmds sweep ' + ' '.join(_argv(args))
         if args.json:
             Path(args.json).parent.mkdir(parents=True, exist_ok=True)
             Path(args.json).write_text(json.dumps(document, indent=1) + '\n', encoding='utf-8')
         if args.report:
             tables = controller_tables() if args.tables else None
-            command = 'wmds sweep ' + ' '.join(_argv(args))
+            command = document['command']
             Path(args.report).parent.mkdir(parents=True, exist_ok=True)
             Path(args.report).write_text(reproduction_report(document, tables=tables,
                                                              command=command),
@@ -157,6 +163,28 @@ def _sweep(args: Any) -> int:
     except (ConfigError, EngineError, SweepError) as err:
         print(f'ERROR: {err}')
         return 1
+    print(_text(document))
+    return 0
+
+
+def _from_json(args: Any) -> int:
+    from .sweep import controller_tables, reproduction_report
+
+    try:
+        document = json.loads(Path(args.from_json).read_text(encoding='utf-8'))
+        if document.get('format') != 'wmds_sweep/1':
+            msg = (f"{args.from_json}: not a sweep document (format {document.get('format')!r}, "
+                   "expected 'wmds_sweep/1')")
+            raise ValueError(msg)
+    except (OSError, ValueError) as err:
+        print(f'ERROR: {err}')
+        return 1
+    if args.report:
+        tables = controller_tables() if args.tables else None
+        command = document.get('command') or f'wmds sweep (document {args.from_json})'
+        Path(args.report).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.report).write_text(reproduction_report(document, tables=tables,
+                                                         command=command), encoding='utf-8')
     print(_text(document))
     return 0
 
@@ -175,9 +203,10 @@ def _argv(args: Any) -> list[str]:
 
 
 def _text(document: dict[str, Any]) -> str:
+    wall = document.get('wall_time_s')
     lines = [f"{document['tasks']} tasks, {document['evaluations']} evaluations "
-             f"({document['engine_runs']} engine runs, the rest cached), "
-             f"{document['wall_time_s']:.0f} s"]
+             f"({document['engine_runs']} runs, the rest cached)"
+             + (f', {wall:.0f} s' if wall is not None else '')]
     for name, config in document['configurations'].items():
         for scaling, entry in config['scalings'].items():
             cells = []

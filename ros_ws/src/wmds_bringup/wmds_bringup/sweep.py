@@ -1088,12 +1088,12 @@ def _causes(name: str, block: Mapping[str, Any], config: Mapping[str, Any],
             if (r.get('speed_mps') or {}).get('share_below_1mps') is not None]
     shares = {r['share'] for r in block['per_seed']}
     if slow and ours_higher and max(shares) > 0.0:
-        causes.append(f'the substitute course stands or creeps below 1 m/s for '
-                      f'{min(slow):.0%}–{max(slow):.0%} of the time, where the road excites '
-                      'almost nothing: with an allowed exceedance of '
-                      f'{100 * max(shares):g} % much of that budget is taken by time that never '
-                      'exceeds, so the surfaces allowed are rougher than on a course with fewer '
-                      'stops')
+        causes.append(f'on the substitute course the platform (after motion cueing) moves '
+                      f'slower than 1 m/s for {min(slow):.0%}–{max(slow):.0%} of the time, '
+                      'where the road excites almost nothing: with an allowed exceedance of '
+                      f'{100 * max(shares):g} % that slow time counts as not exceeding, so the '
+                      'surfaces allowed are far rougher than where the platform moves more '
+                      'evenly')
     worst = block['worst_on_acceptable_surface']['hexapod_share_of_limit']
     if worst and max(worst.values()) >= 1.0:
         key = max(worst, key=worst.get)
@@ -1165,6 +1165,52 @@ def _findings(configurations: Mapping[str, Any]) -> list[str]:
     return lines + ['']
 
 
+def _hexapod_requirements(configurations: Mapping[str, Any]) -> list[str]:
+    """Hexapod requirements over Φ (Figs. 7-25, 8-36): the share of each limit on the acceptable
+    surface and the roughness at which the first limit would be reached.
+
+    The linear model's requirements grow with √Φ, so a share s at Φ reaches the limit at Φ/s².
+    """
+    lines = ['## Hexapod requirements over Φ (Figs. 7-25, 8-36; scaling 0.7, seed mean)', '',
+             'Peak hexapod stroke, velocity and acceleration of the road-induced compensation as '
+             'a share of the limits on the 0 % surface, and the roughness at which the first '
+             'limit is reached (linear model: the requirements grow with √Φ).', '',
+             '| configuration | Φ (0 %) [mm³] | largest share of a limit | first limit reached at '
+             'Φ [mm³] | ρ_4m there [mm] |', '|---|---|---|---|---|']
+    for name, config in configurations.items():
+        if name.endswith('_passive'):
+            continue
+        block = config['scalings'].get('0.7', {}).get('exceedances', {}).get('0')
+        if block is None:
+            continue
+        shares: dict[str, list[float]] = {}
+        limits_at: list[tuple[float, str]] = []
+        for row in block['per_seed']:
+            surface = row.get('on_acceptable_surface')
+            if not surface or row['phi_cm3'] <= 0.0:
+                continue
+            reached = []                       # (Φ at which this limit is reached, limit)
+            for key, entry in surface['hexapod'].items():
+                share = entry['share_of_limit']
+                shares.setdefault(key, []).append(share)
+                if share > 0.0:
+                    reached.append((row['phi_cm3'] * CM3_TO_MM3 / share**2, key))
+            if reached:
+                limits_at.append(min(reached))
+        if not shares:
+            lines.append(f'| {name} | {", ".join(block["statuses"])} | — | — | — |')
+            continue
+        mean = {key: sum(v) / len(v) for key, v in shares.items()}
+        top = max(mean, key=mean.get)
+        phi_limit = math.exp(sum(math.log(v) for v, _ in limits_at) / len(limits_at)) \
+            if limits_at else None
+        first = min(limits_at)[1] if limits_at else '—'
+        lines.append(f"| {name} | {_fmt(block['phi_mm3']['geometric_mean'])} | {top} "
+                     f"{mean[top]:.1%} | {_fmt(phi_limit)} ({first}) | "
+                     f"{_fmt(None if phi_limit is None else depth_gauge_from_roughness_mm(phi_limit / CM3_TO_MM3))} |")
+    return lines + ['']
+
+
 def _verification_table(verification: Sequence[Mapping[str, Any]]) -> list[str]:
     if not verification:
         return []
@@ -1200,6 +1246,9 @@ def reproduction_report(sweep: Mapping[str, Any], *, tables: Mapping[str, Any] |
         lines += [f'> **Quick numbers**: runs of {", ".join(f"{d:g}" for d in durations)} s '
                   f'instead of the {scenario_duration_s:g} s urban course. They show the tool '
                   'and the order of magnitude, not the reproduction.', '']
+    if sweep.get('wall_time_s'):
+        lines += [f"Wall time of the sweep: {sweep['wall_time_s'] / 60:.1f} min "
+                  f"({sweep['tasks']} tasks, {sweep['evaluations']} evaluations).", '']
     seeds = sorted({len(s['seeds']) for c in configurations.values()
                     for s in c['scalings'].values()})
     lines += [f'Road seeds per point: {", ".join(map(str, seeds))} (ours: geometric mean over '
@@ -1218,6 +1267,8 @@ def reproduction_report(sweep: Mapping[str, Any], *, tables: Mapping[str, Any] |
     explanations: list[str] = []
     lines += _findings(configurations)
     lines += _verification_table(sweep.get('verification') or [])
+    if 'linear' in models:
+        lines += _hexapod_requirements(configurations)
 
     # Table 9-1
     lines += ['## Table 9-1: acceptable roughness, scaling 0.7, 0 % exceedance', '',
