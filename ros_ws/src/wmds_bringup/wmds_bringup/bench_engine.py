@@ -4,7 +4,8 @@
 
 * ``per_configuration``: every one of the 12 sweep configurations through the linear closed
   loop's road response (:mod:`wmds_bringup.road_response`, what ``wmds sweep`` runs per
-  configuration: trajectory, road record, closed-loop recursion and ISO 2631 evaluation) as a
+  configuration: trajectory, road record, closed-loop recursion and ISO 2631 evaluation) over the
+  whole 48 min course as a
   real-time factor, with the share of the shared trajectory and road record;
 * ``linear_vectorised`` / ``linear_per_step``: the full engine record (every topic of the graph)
   of a linear configuration (tyre-sprung solid tyre linearised at the static load, passive
@@ -128,7 +129,7 @@ def _solve_ivp_comparison(duration_s: float) -> dict[str, Any]:
 
 
 def bench_engine(duration_s: float = 10.0, repeats: int = 1,
-                 road_response_s: float = 300.0) -> dict[str, Any]:
+                 road_response_s: float = 2880.0) -> dict[str, Any]:
     """Real-time factors (simulated s per wall s, best of ``repeats``) of the engine paths and
     of the linear road response (module docstring); ``road_response_s`` is its record length."""
     return {

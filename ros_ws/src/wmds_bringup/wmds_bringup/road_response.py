@@ -227,7 +227,7 @@ def closed_loop(config: SystemConfig) -> ClosedLoop:
 
 
 def simulate_closed_loop(loop: ClosedLoop, road: np.ndarray, *,
-                         block_periods: int = 10) -> np.ndarray:
+                         block_periods: int = 20) -> np.ndarray:
     """The :data:`OUTPUTS` at t_0 … t_N for the road at t_0 … t_N (shape (N+1, 6)).
 
     Starts at rest on the road at t_0 (the plant's static equilibrium: the deviations start
@@ -365,12 +365,14 @@ def road_response(config: SystemConfig, duration_s: float | None = None, *,
     else:
         tvv = np.full(outputs.shape[0], np.inf)
     limits = hexapod_limits(plant_config.hexapod)
+    # one pass over the nine hexapod columns (pose, velocity, acceleration × heave, roll, pitch)
+    peaks = (np.max(np.abs(outputs[:, 5:14]), axis=0) if finite else np.full(9, np.inf)).tolist()
     hexapod = {}
-    for group, column0, limit_name in (('pose', 5, 'stroke'), ('velocity', 8, 'velocity'),
-                                       ('acceleration', 11, 'acceleration')):
+    for g, (group, limit_name) in enumerate((('pose', 'stroke'), ('velocity', 'velocity'),
+                                             ('acceleration', 'acceleration'))):
         limit = getattr(limits, limit_name)
         for i, dof in enumerate(('heave', 'roll', 'pitch')):
-            peak = float(np.max(np.abs(outputs[:, column0 + i]))) if finite else math.inf
+            peak = peaks[3 * g + i]
             hexapod[f'{dof}_{group}'] = {'peak': peak, 'limit': float(limit[i]),
                                          'share_of_limit': peak / float(limit[i])}
     loads = outputs[:, 14:17]
