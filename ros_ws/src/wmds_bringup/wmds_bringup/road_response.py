@@ -59,14 +59,15 @@ from .engine import EngineError, _setup, _ideal_trajectory, component_seed
 from .system_config import SystemConfig
 
 __all__ = [
+    'OUTPUTS',
     'ClosedLoop',
     'RoadResponse',
     'closed_loop',
+    'road_inputs',
     'road_response',
     'simulate_closed_loop',
 ]
 
-_DOF_ROWS = (2, 3, 4)                  # heave, roll, pitch in a 6-DoF pose
 _N_ROAD = 6                            # heights (3), rates (3) under wheels 1–3
 # rows of VerticalOutputs (three per field) used here
 _SUBJECT_FORCE, _SUBJECT_RATE, _HBP_FORCE, _HBP_RATE, _WHEEL_LOAD = (

@@ -181,13 +181,15 @@ class EvaluatorNode(Node):
         self._frames = {topic: contract.topic(topic).frame_id
                         for topic in ('evaluation/vibration', 'evaluation/weber')}
         self.outputs = ContractPublishers(self, 'evaluator', contract=contract)
+        # Not drained (subscribe(..., drain=True)): a drained IMU backlog would run ahead of
+        # the reference topics by more than reference_wait_ns and make the evaluator hold
+        # references that are still on their way — results would depend on delivery timing.
         self._input_subscriptions = [
-            subscribe(self, IMU_TOPIC, self._on_imu, contract=contract, depth=QUEUE_DEPTH,
-                      drain=True)]
+            subscribe(self, IMU_TOPIC, self._on_imu, contract=contract, depth=QUEUE_DEPTH)]
         for topic in REFERENCE_TOPICS:
             self._input_subscriptions.append(subscribe(
                 self, topic, lambda message, topic=topic: self._on_reference(topic, message),
-                contract=contract, depth=QUEUE_DEPTH, drain=True))
+                contract=contract, depth=QUEUE_DEPTH))
         self.diagnostics = DiagnosticsPublisher(self)
         for topic in self.input_guards:
             self.diagnostics.add(f'{topic} input', lambda topic=topic: self._input_status(topic))
