@@ -90,7 +90,7 @@ WEBER_WINDOW_S = 20.0
 """Window of the Weber-ratio analysis on the acceptable surface (:func:`linear_weber`)."""
 DEFAULT_VERIFY_DURATION_S = 30.0
 """Engine verification window of the linear model (docs/sweep.md §2.4): two engine runs per
-configuration at ≈ 2× real time, a minute of wall time each."""
+configuration at ≈ 2–3× real time, about half a minute of wall time each."""
 
 CONFIGURATIONS: tuple[str, ...] = tuple(
     f'{system}_{tyre}_{control}'
@@ -585,7 +585,7 @@ def linear_evaluation(name: str, scaling: float, seed: int, phi_cm3: float, dura
         'spectral_radius': reference.spectral_radius,
         'wall_time_s': time.perf_counter() - started,
         'hexapod': {key: {'peak': entry['peak'], 'limit': entry['limit'],
-                          'unit': 'm' if key.startswith('heave') else 'rad',
+                          'unit': _HEXAPOD_UNITS[tuple(key.split('_'))],
                           'share_of_limit': entry['share_of_limit']}
                     for key, entry in response.hexapod.items()},
         'hexapod_saturation_steps': {},
@@ -594,6 +594,12 @@ def linear_evaluation(name: str, scaling: float, seed: int, phi_cm3: float, dura
         'wheel_lift_off_share': None,
         'speed_mps': _speeds(_LINEAR['trajectory']),
     }
+
+
+_HEXAPOD_UNITS = {(dof, group): unit
+                  for dof, base in (('heave', 'm'), ('roll', 'rad'), ('pitch', 'rad'))
+                  for group, unit in (('pose', base), ('velocity', f'{base}/s'),
+                                      ('acceleration', f'{base}/s^2'))}
 
 
 def _speeds(trajectory: Any) -> dict[str, float]:
