@@ -178,8 +178,12 @@ def check_survivors_report_stale_input(bag: Path, victim: str, killed_wall_s: fl
 
 
 def check_setpoint_ramps_to_neutral(bag: Path, run_dir: Path) -> None:
-    last_state_ns = max(stamp for stamp, _ in recorded(bag, 'imu/subject'))
     setpoints = sorted(recorded(bag, 'hexapod/setpoint'), key=lambda item: item[0])
+    # The controller's last step on a plant state is its last set-point outside safe mode (the
+    # plant's own last samples may be missing from the bag: what its DDS writer had not yet
+    # delivered to the recorder died with it).
+    last_state_ns = max(stamp for stamp, message in setpoints
+                        if tuple(message.mode) != (MODE_SAFE,) * 3)
     hexapod = yaml.safe_load((run_dir / 'config.yaml').read_text())['plant']['hexapod']
     # heave, roll, pitch: entries 2, 3, 4 of the 6-DoF limits (x, y, z, roll, pitch, yaw).
     velocity_limit = [hexapod['velocity_limit'][index] for index in (2, 3, 4)]
