@@ -12,6 +12,7 @@ from wmds_bringup.bench_graph import (
     delivery,
     parse_cpu_ticks,
     parse_peak_rss_kib,
+    parse_resident_kib,
     speed_figures,
     stepping_cpu_shares,
 )
@@ -34,6 +35,12 @@ def test_the_peak_resident_set_is_read_from_vmhwm() -> None:
 def test_a_status_without_vmhwm_is_an_error_naming_the_field() -> None:
     with pytest.raises(BenchError, match='no VmHWM line'):
         parse_peak_rss_kib('Name:\tzombie\nState:\tZ (zombie)\n')
+
+
+def test_the_resident_set_now_is_read_beside_the_peak() -> None:
+    assert parse_resident_kib(STATUS) == 149000
+    with pytest.raises(BenchError, match='no VmRSS line'):
+        parse_resident_kib('Name:\tzombie\nState:\tZ (zombie)\n')
 
 
 def test_cpu_ticks_are_user_plus_system_time_even_if_the_name_has_spaces() -> None:

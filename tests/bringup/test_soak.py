@@ -42,8 +42,8 @@ def test_the_command_rejects_a_duration_that_is_not_positive(capsys):
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_short_soak_reports_memory_timeouts_and_losses_of_every_node():
-    report = soak(2.0, settle_share=0.0)
-    assert report['simulated_s'] > 1.5
+    report = soak(3.0, settle_share=0.0)
+    assert report["simulated_s"] > 2.5
     assert {'plant', 'hexapod_controller', 'recorder', 'evaluator'} <= set(report['memory'])
     assert all(entry['final_mb'] > 10.0 for entry in report['memory'].values())
     assert report['lockstep_timeouts'] == 0 and report['dropped_messages'] == 0

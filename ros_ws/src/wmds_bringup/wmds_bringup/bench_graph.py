@@ -40,9 +40,10 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
 
-__all__ = ['BenchError', 'ProcessSample', 'bench_graph', 'delivery', 'measure_ceiling',
-           'measure_graph', 'parse_cpu_ticks', 'parse_peak_rss_kib', 'speed_figures',
-           'stepping_cpu_shares']
+__all__ = ['BenchError', 'ClockWatch', 'ProcessMonitor', 'ProcessSample', 'bench_graph',
+           'delivery', 'isolated_ros_environment', 'lockstep_timeouts', 'measure_ceiling',
+           'measure_graph', 'parse_cpu_ticks', 'parse_peak_rss_kib', 'parse_resident_kib',
+           'speed_figures', 'stepping_cpu_shares']
 
 CEILING_WARMUP_S = 1.0
 # How the launcher reports a started unit; the node processes' pids come from these events.
@@ -66,6 +67,15 @@ def parse_peak_rss_kib(status_text: str) -> int:
     raise BenchError(msg)
 
 
+def parse_resident_kib(status_text: str) -> int:
+    """``VmRSS`` (resident set now, KiB) from the text of ``/proc/<pid>/status``."""
+    for line in status_text.splitlines():
+        if line.startswith('VmRSS:'):
+            return int(line.split()[1])
+    msg = 'no VmRSS line in /proc/<pid>/status (not a Linux process status?)'
+    raise BenchError(msg)
+
+
 def parse_cpu_ticks(stat_text: str) -> int:
     """User + system CPU time in clock ticks from the text of ``/proc/<pid>/stat``.
 
@@ -79,6 +89,7 @@ def parse_cpu_ticks(stat_text: str) -> int:
 class ProcessSample(NamedTuple):
     wall_s: float                 # time.monotonic() of the sample
     cpu_s: Mapping[str, float]    # unit name -> CPU time so far
+    rss_kib: Mapping[str, int] = {}  # unit name -> resident set now (VmRSS)
 
 
 def stepping_cpu_shares(samples: list[ProcessSample], start_s: float,
@@ -143,7 +154,7 @@ def delivery(counts: Mapping[str, Mapping[str, int]],
 # -- measurement -------------------------------------------------------------------------------
 
 @contextlib.contextmanager
-def _isolated_ros_environment() -> Iterator[dict[str, str]]:
+def isolated_ros_environment() -> Iterator[dict[str, str]]:
     """A free ROS domain (reserved until the benchmark ends) and localhost-only discovery."""
     import domain_coordinator
 
@@ -174,7 +185,7 @@ def measure_ceiling(environment: Mapping[str, str], duration_s: float) -> dict[s
     return json.loads(ping.stdout)
 
 
-class _ClockWatch:
+class ClockWatch:
     """Wall time of the first and the last ``/clock`` message: the graph's stepping phase."""
 
     def __init__(self, domain_id: int) -> None:
@@ -217,14 +228,20 @@ class _ClockWatch:
         self._rclpy.shutdown(context=self._context)
 
 
-class _ProcessMonitor:
-    """CPU time and peak RSS of the launched node processes (from ``/proc``)."""
+class ProcessMonitor:
+    """CPU time, resident set and peak RSS of the launched node processes (from ``/proc``).
 
-    def __init__(self) -> None:
+    ``period_s`` > 0 keeps one sample per period instead of one per launcher poll (a long run's
+    samples would otherwise grow the launcher process, which hosts this monitor).
+    """
+
+    def __init__(self, period_s: float = 0.0) -> None:
         # This process too: the launcher's supervision and the /clock listener share the cores.
         self.pids: dict[str, int] = {'launcher': os.getpid()}
         self.samples: list[ProcessSample] = []
         self.peak_rss_kib: dict[str, int] = {}
+        self.period_s = period_s
+        self._next_s = 0.0
         self._tick_s = 1.0 / os.sysconf('SC_CLK_TCK')
 
     def on_event(self, line: str) -> None:
@@ -233,7 +250,11 @@ class _ProcessMonitor:
             self.pids[started['name']] = int(started['pid'])
 
     def poll(self) -> None:
-        cpu = {}
+        now = time.monotonic()
+        if now < self._next_s:
+            return
+        self._next_s = now + self.period_s
+        cpu, rss = {}, {}
         for name, pid in self.pids.items():
             try:
                 status = Path(f'/proc/{pid}/status').read_text()
@@ -245,14 +266,18 @@ class _ProcessMonitor:
             self.peak_rss_kib[name] = max(self.peak_rss_kib.get(name, 0),
                                           parse_peak_rss_kib(status))
             cpu[name] = parse_cpu_ticks(stat) * self._tick_s
-        self.samples.append(ProcessSample(time.monotonic(), cpu))
+            rss[name] = parse_resident_kib(status)
+        self.samples.append(ProcessSample(now, cpu, rss))
 
 
 def measure_graph(environment: Mapping[str, str], duration_s: float, *, single_process: bool,
-                  config: str = 'default', run_dir: Path) -> dict[str, Any]:
+                  config: str = 'default', run_dir: Path,
+                  monitor: ProcessMonitor | None = None) -> dict[str, Any]:
     """One lockstep run of the sim graph; speed, losses, CPU shares and peak memory.
 
     The graph/ceiling ratio is added by :func:`bench_graph`, which knows the ceiling.
+    ``monitor``: the caller's, to read its samples afterwards (the soak run);
+    ``stepping_window_s`` in the result is the stepping phase on its clock (``time.monotonic``).
     """
     import yaml
 
@@ -263,8 +288,8 @@ def measure_graph(environment: Mapping[str, str], duration_s: float, *, single_p
     nodeset, run_dir, params = prepare_run('sim', config, run_dir, duration_s=duration_s,
                                            time_mode='lockstep')
     plant = yaml.safe_load(params['plant'].read_text())['/plant']['ros__parameters']
-    monitor = _ProcessMonitor()
-    clock = _ClockWatch(int(environment['ROS_DOMAIN_ID']))
+    monitor = ProcessMonitor() if monitor is None else monitor
+    clock = ClockWatch(int(environment['ROS_DOMAIN_ID']))
     started = time.monotonic()
     try:
         result = launch(nodeset, params, run_dir, single_process=single_process,
@@ -287,6 +312,7 @@ def measure_graph(environment: Mapping[str, str], duration_s: float, *, single_p
     shares = stepping_cpu_shares(monitor.samples, clock.first[0], clock.last[0])
     return {
         'simulated_s': simulated_s, 'stepping_wall_s': stepping,
+        'stepping_window_s': (clock.first[0], clock.last[0]),
         'step_rate_hz': plant['plant.rate_hz'],
         'wall_s_with_start_up': wall_s,
         **losses,
@@ -296,11 +322,11 @@ def measure_graph(environment: Mapping[str, str], duration_s: float, *, single_p
         # CPU per lockstep step: what a node costs, nearly independent of other load.
         'cpu_ms_per_step': {name: share / steps_per_s * 1e3 for name, share in shares.items()},
         'peak_rss_mb': {name: kib / 1024 for name, kib in monitor.peak_rss_kib.items()},
-        'lockstep_timeouts': _lockstep_timeouts(run_dir / 'logs'),
+        'lockstep_timeouts': lockstep_timeouts(run_dir / 'logs'),
     }
 
 
-def _lockstep_timeouts(logs: Path) -> int:
+def lockstep_timeouts(logs: Path) -> int:
     """Lockstep timeouts the plant reported at the end of the run (its 'run complete' line)."""
     for log in logs.glob('*.log'):
         found = re.search(r'run complete at .*?, (\d+) lockstep timeouts\)', log.read_text())
@@ -321,7 +347,7 @@ def bench_graph(duration_s: float = 10.0, ceiling_s: float = 3.0, config: str = 
     ``dropped_messages`` (both runs). ``run_root``: keep the two run directories (bags, logs)
     there, to look into a loss; by default they are deleted.
     """
-    with _isolated_ros_environment() as environment, contextlib.ExitStack() as stack:
+    with isolated_ros_environment() as environment, contextlib.ExitStack() as stack:
         root = Path(run_root) if run_root is not None else Path(stack.enter_context(
             tempfile.TemporaryDirectory(prefix='wmds-bench-graph-')))
         before = measure_ceiling(environment, ceiling_s)

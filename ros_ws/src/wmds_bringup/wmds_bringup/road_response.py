@@ -297,19 +297,13 @@ class RoadResponse:
     def stable(self) -> bool:
         return self.spectral_radius < 1.0
 
-    def scaled(self, roughness_cm3: float) -> RoadResponse:
-        """The response at another roughness: everything scales with √(Φ/Φ_ref)."""
+    def factor(self, roughness_cm3: float) -> float:
+        """How every output, the TVV and the hexapod peaks scale at another roughness:
+        √(Φ/Φ_ref) (the road's amplitudes are √(Φ ΔΩ), the loop is linear)."""
         if not (math.isfinite(roughness_cm3) and roughness_cm3 >= 0.0):
             msg = f'roughness_cm3: expected a finite Φ >= 0 cm^3, got {roughness_cm3!r}'
             raise EngineError(msg)
-        factor = math.sqrt(roughness_cm3 / self.roughness_cm3)
-        hexapod = {key: {**entry, 'peak': entry['peak'] * factor,
-                         'share_of_limit': entry['share_of_limit'] * factor}
-                   for key, entry in self.hexapod.items()}
-        return dataclasses.replace(
-            self, roughness_cm3=roughness_cm3, outputs=self.outputs * factor,
-            total_vibration_value_mps2=self.total_vibration_value_mps2 * factor,
-            hexapod=hexapod, wheel_load_std_n=tuple(v * factor for v in self.wheel_load_std_n))
+        return math.sqrt(roughness_cm3 / self.roughness_cm3)
 
     def summary(self) -> dict[str, Any]:
         tvv = self.total_vibration_value_mps2

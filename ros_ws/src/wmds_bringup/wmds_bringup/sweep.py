@@ -552,6 +552,7 @@ def _linear_reference(name: str, scaling: float, seed: int, duration_s: float) -
         _LINEAR.clear()
         _LINEAR['trajectory_key'] = trajectory_key
         _LINEAR['trajectory'] = ideal_trajectory(config, duration_s)
+        _LINEAR['speeds'] = _speeds(_LINEAR['trajectory'])
     road_key = (trajectory_key, repr(config['road']), config['vehicle'].wheel_distance_m)
     if _LINEAR.get('road_key') != road_key:
         _LINEAR['road_key'] = road_key
@@ -567,8 +568,8 @@ def linear_evaluation(name: str, scaling: float, seed: int, phi_cm3: float, dura
     :func:`engine_evaluation`; only the ``road_induced`` source)."""
     started = time.perf_counter()
     reference = _linear_reference(name, scaling, seed, duration_s)
-    response = reference.scaled(phi_cm3)
-    tvv = response.total_vibration_value_mps2
+    factor = reference.factor(phi_cm3)
+    tvv = factor * reference.total_vibration_value_mps2
     threshold = float(_threshold(name))
     levels = sorted(set(STANDARD_SHARES) | {float(s) for s in shares})
     stable = reference.stable
@@ -584,15 +585,15 @@ def linear_evaluation(name: str, scaling: float, seed: int, phi_cm3: float, dura
         'stable': stable,
         'spectral_radius': reference.spectral_radius,
         'wall_time_s': time.perf_counter() - started,
-        'hexapod': {key: {'peak': entry['peak'], 'limit': entry['limit'],
+        'hexapod': {key: {'peak': factor * entry['peak'], 'limit': entry['limit'],
                           'unit': _HEXAPOD_UNITS[tuple(key.split('_'))],
-                          'share_of_limit': entry['share_of_limit']}
-                    for key, entry in response.hexapod.items()},
+                          'share_of_limit': factor * entry['share_of_limit']}
+                    for key, entry in reference.hexapod.items()},
         'hexapod_saturation_steps': {},
         'weber': None,
-        'wheel_load_std_n': list(response.wheel_load_std_n),
+        'wheel_load_std_n': [factor * value for value in reference.wheel_load_std_n],
         'wheel_lift_off_share': None,
-        'speed_mps': _speeds(_LINEAR['trajectory']),
+        'speed_mps': _LINEAR['speeds'],
     }
 
 
@@ -633,7 +634,7 @@ def linear_weber(name: str, scaling: float, seed: int, phi_cm3: float,
     evaluation = config['evaluation']
     static = config['vehicle'].static_wheel_load_n
     every = round(reference.rate_hz / 100.0)
-    factor = math.sqrt(phi_cm3 / reference.roughness_cm3)
+    factor = reference.factor(phi_cm3)
     deviation = reference.outputs[::every, 14:17]
     half = round(0.5 * WEBER_WINDOW_S * reference.rate_hz / every)
     peak = int(np.argmax(np.max(np.abs(deviation), axis=1)))
