@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -51,6 +50,7 @@ from support.fuzz_messages import (  # noqa: E402
     valid_message,
 )
 from support.graph_runs import input_topic  # noqa: E402
+from support.processes import stop  # noqa: E402
 from wmds_bringup.cli_launch import prepare_run  # noqa: E402
 from wmds_bringup.launcher import nodeset_path  # noqa: E402
 from wmds_sim.ros_adapter.contract import load_contract, qos_profile  # noqa: E402
@@ -293,13 +293,7 @@ def test_a_node_survives_garbage_on_every_input_and_counts_it(name: str,
         assert not harness.non_finite, harness.non_finite[:10]
     finally:
         harness.close()
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+        stop(process, timeout_s=30.0)
     assert process.returncode == 0, (tmp_path / name / f'{name}.log').read_text()[-3000:]
 
 

@@ -40,15 +40,21 @@ def running(command: list[str], *, ready_line: str | None = None,
                 raise RuntimeError(msg)
         yield process
     finally:
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-            try:
-                process.wait(timeout=10.0)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
+        stop(process, timeout_s=10.0)
         if process.stdout is not None:
             process.stdout.close()
+
+
+def stop(process: subprocess.Popen, *, timeout_s: float) -> int:
+    """SIGINT (a node's clean shutdown), SIGKILL after ``timeout_s``; the exit status."""
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+    return process.returncode
 
 
 def fixture_command(name: str, *args: str) -> list[str]:
