@@ -749,6 +749,17 @@ class IdealTrajectory:
     cues: tuple
     """the cueing samples on the odometry grid"""
 
+    def body_motion(self) -> tuple[np.ndarray, np.ndarray]:
+        """Platform velocity and acceleration x, y in the body frame, each (N, 2), at t_1 … t_N."""
+        yaw_end = self.pose[1:, 2]
+        cos_e, sin_e = np.cos(yaw_end), np.sin(yaw_end)
+
+        def to_body(world: np.ndarray) -> np.ndarray:
+            return np.column_stack([cos_e * world[1:, 0] + sin_e * world[1:, 1],
+                                    -sin_e * world[1:, 0] + cos_e * world[1:, 1]])
+
+        return to_body(self.velocity), to_body(self.acceleration_world)
+
     def contact_points(self, wheel_distance_m: float) -> tuple[np.ndarray, ...]:
         """Contact-point x, y and velocity x, y in odom, each (N, 3), at t_1 … t_N."""
         positions = wheel_positions(wheel_distance_m)
@@ -756,8 +767,7 @@ class IdealTrajectory:
         pose, velocity = self.pose, self.velocity
         yaw_end = pose[1:, 2]
         cos_e, sin_e = np.cos(yaw_end), np.sin(yaw_end)
-        v_body = np.column_stack([cos_e * velocity[1:, 0] + sin_e * velocity[1:, 1],
-                                  -sin_e * velocity[1:, 0] + cos_e * velocity[1:, 1]])
+        v_body, _ = self.body_motion()
         contact_x = pose[1:, 0:1] + positions[None, :, 0] * cos_e[:, None] \
             - positions[None, :, 1] * sin_e[:, None]
         contact_y = pose[1:, 1:2] + positions[None, :, 0] * sin_e[:, None] \
@@ -836,8 +846,7 @@ def _run_vectorised(setup: _Setup) -> tuple[EngineRecord | None, Plant | None, s
     # -- horizontal chain: cueing on the odometry grid, ideal platform at the plant rate -------
     trajectory = _ideal_trajectory(setup)
     pose, velocity = trajectory.pose, trajectory.velocity
-    accel_world, demand_body, cues = (trajectory.acceleration_world, trajectory.demand_body,
-                                      trajectory.cues)
+    demand_body, cues = trajectory.demand_body, trajectory.cues
     tilt = np.array([(c.roll_rad, c.pitch_rad, c.roll_rate_radps, c.pitch_rate_radps)
                      for c in cues])
     odom_stamps = np.arange(cells, dtype=np.int64) * setup.odom_period_ns
@@ -880,12 +889,7 @@ def _run_vectorised(setup: _Setup) -> tuple[EngineRecord | None, Plant | None, s
     # -- contact points, road, vertical model --------------------------------------------------
     positions = wheel_positions(vehicle.wheel_distance_m)
     tangential = np.column_stack([-positions[:, 1], positions[:, 0]])
-    yaw_end = pose[1:, 2]
-    cos_e, sin_e = np.cos(yaw_end), np.sin(yaw_end)
-    v_body = np.column_stack([cos_e * velocity[1:, 0] + sin_e * velocity[1:, 1],
-                              -sin_e * velocity[1:, 0] + cos_e * velocity[1:, 1]])
-    a_body = np.column_stack([cos_e * accel_world[1:, 0] + sin_e * accel_world[1:, 1],
-                              -sin_e * accel_world[1:, 0] + cos_e * accel_world[1:, 1]])
+    v_body, a_body = trajectory.body_motion()
     contact_x, contact_y, cv_x, cv_y = trajectory.contact_points(vehicle.wheel_distance_m)
     road = plant.surface.sample(contact_x, contact_y)
     road_height = np.asarray(road.height_m, dtype=float)
