@@ -9,6 +9,7 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
+from wmds_bringup import recording
 from wmds_bringup.recording import (
     BagRecorder,
     BagRecoveryError,
@@ -128,3 +129,58 @@ def test_a_file_that_is_not_mcap_is_refused_with_a_clear_error(tmp_path: Path) -
     (bogus / 'bogus_0.mcap').write_bytes(b'NOTMCAP!' + b'\0' * 100)
     with pytest.raises(BagRecoveryError, match='not an MCAP file'):
         recover_bag(bogus, tmp_path / 'out')
+
+
+def _record_two_topics(bag: Path, typestore, count: int) -> BagRecorder:
+    """Small chunks by size (not by wall time), so the bag is the same on every run.
+
+    The directory name is part of the bag (file name in the rosbag2 metadata): call it with
+    the same name under different parents to compare bags.
+    """
+    recorder = BagRecorder(bag, typestore=typestore, chunk_size=4096, flush_period_s=1e9,
+                           manifest={'config_hash': 'abc', 'seed': '7'})
+    channels = [recorder.add_topic(topic, 'sensor_msgs/msg/Imu', SENSOR_QOS)
+                for topic in ('/imu/subject', '/imu/base')]
+    for index in range(count):
+        recorder.write(channels[index % 2], imu_bytes(typestore, 10**6 * index, float(index)),
+                       receive_ns=0)
+    recorder.close()
+    return recorder
+
+
+def test_packed_chunk_indexes_leave_the_bag_byte_for_byte_the_same(
+        tmp_path: Path, typestore, monkeypatch: pytest.MonkeyPatch) -> None:
+    packed = _record_two_topics(tmp_path / 'packed' / 'run', typestore, 600)
+    assert packed.chunk_indexes_packed  # the locked mcap version keeps a list we can replace
+    monkeypatch.setattr(recording, 'pack_chunk_indexes', lambda writer: False)
+    plain = _record_two_topics(tmp_path / 'plain' / 'run', typestore, 600)
+    assert not plain.chunk_indexes_packed
+    assert packed.path.read_bytes() == plain.path.read_bytes()
+    with open(packed.path, 'rb') as stream:
+        summary = make_reader(stream).get_summary()
+    assert len(summary.chunk_indexes) > 50  # many chunks, each indexed with both channels
+    assert all(len(index.message_index_offsets) == 2 for index in summary.chunk_indexes)
+    # The connection filter of rosbags reads the per-chunk channel lists of these indexes.
+    with AnyReader([packed.bag_dir], default_typestore=typestore) as reader:
+        base = [c for c in reader.connections if c.topic == '/imu/base']
+        stamps = [timestamp for _, timestamp, _ in reader.messages(connections=base)]
+    assert stamps == [10**6 * index for index in range(1, 600, 2)]
+
+
+def test_packed_chunk_indexes_cost_their_encoded_size() -> None:
+    from mcap.records import ChunkIndex
+
+    indexes = recording.PackedChunkIndexes()
+    for chunk in range(1000):
+        indexes.append(ChunkIndex(
+            message_start_time=chunk, message_end_time=chunk + 1, chunk_start_offset=100 * chunk,
+            chunk_length=90, message_index_offsets={channel: 100 * chunk + channel
+                                                    for channel in range(12)},
+            message_index_length=40, compression='zstd', compressed_size=80,
+            uncompressed_size=200))
+    # 9 (opcode, length) + 32 + 4 + 12 x 10 + 8 + 4 + 4 ('zstd') + 16 = 197 bytes per chunk.
+    assert indexes.nbytes == 1000 * 197 and len(indexes) == 1000
+    decoded = list(indexes)
+    assert decoded[-1].chunk_start_offset == 99_900
+    assert decoded[-1].message_index_offsets == {channel: 99_900 + channel
+                                                 for channel in range(12)}

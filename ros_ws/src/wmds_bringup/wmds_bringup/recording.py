@@ -16,12 +16,20 @@ Crash safety: the chunk in progress is closed and the file flushed to the kernel
 ``flush_period_s`` of wall time, so after SIGKILL everything up to the last flush is on disk and
 :func:`recover_bag` gets it back.
 
+Memory: the MCAP summary needs one chunk index per chunk, which the mcap writer keeps until the
+bag is closed — as Python objects of ≈ 1 kB each with a dozen channels, ≈ 6 kB per second of
+wall time at the 0.25 s flush period, an unbounded growth over a long run. :class:`BagRecorder`
+hands the writer a :class:`PackedChunkIndexes` instead, which keeps each index as its encoded
+record (≈ 70 + 10 bytes per channel) and decodes them only when the summary is written; the bag
+is byte-for-byte the same (tested).
+
 Log times are the messages' header stamps (simulated time), not receive times, so two runs of the
 same configuration give the same bag contents.
 """
 
 from __future__ import annotations
 
+import io
 import struct
 import time
 from collections.abc import Mapping
@@ -34,6 +42,7 @@ __all__ = [
     'BagRecorder',
     'BagRecoveryError',
     'BagSummary',
+    'PackedChunkIndexes',
     'RecordedTopic',
     'RecoveredBag',
     'bag_info',
@@ -103,6 +112,56 @@ class _Channel(NamedTuple):
     qos: str
 
 
+class PackedChunkIndexes:
+    """The mcap writer's list of chunk indexes, held as their encoded records.
+
+    The writer only appends to the list and iterates over it when it writes the summary; both
+    are served here, decoding one record at a time.
+    """
+
+    def __init__(self) -> None:
+        self._records = bytearray()
+        self._count = 0
+
+    @property
+    def nbytes(self) -> int:
+        return len(self._records)
+
+    def append(self, index: Any) -> None:
+        from mcap.data_stream import RecordBuilder
+
+        builder = RecordBuilder()
+        index.write(builder)
+        self._records += builder.end()
+        self._count += 1
+
+    def __len__(self) -> int:
+        return self._count
+
+    def __iter__(self):  # noqa: ANN204 - Iterator[ChunkIndex]
+        from mcap.data_stream import ReadDataStream
+        from mcap.records import ChunkIndex
+
+        stream = ReadDataStream(io.BytesIO(bytes(self._records)))
+        for _ in range(self._count):
+            stream.read1()  # opcode
+            stream.read8()  # record length
+            yield ChunkIndex.read(stream)
+
+
+def pack_chunk_indexes(writer: Any) -> bool:
+    """Give ``writer`` (an unstarted ``mcap.writer.Writer``) a :class:`PackedChunkIndexes`.
+
+    Returns False, leaving the writer as it is, if this mcap version keeps its chunk indexes
+    differently (the bag is then the same, only the memory grows with it).
+    """
+    attribute = '_Writer__chunk_indices'
+    if getattr(writer, attribute, None) != []:
+        return False
+    setattr(writer, attribute, PackedChunkIndexes())
+    return True
+
+
 class BagRecorder:
     """Write one rosbag2 MCAP bag directory.
 
@@ -131,6 +190,7 @@ class BagRecorder:
         self._stream = open(self.path, 'wb')  # noqa: SIM115 - closed in close()
         self._writer = Writer(self._stream, chunk_size=chunk_size,
                               compression=CompressionType.ZSTD)
+        self.chunk_indexes_packed = pack_chunk_indexes(self._writer)
         self._writer.start(profile='ros2', library=_LIBRARY)
         self._typestore = typestore
         self._schemas: dict[str, int] = {}

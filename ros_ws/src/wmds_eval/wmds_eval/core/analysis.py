@@ -34,6 +34,7 @@ from scipy import signal
 
 from wmds_sim.core.hexapod import (LIMIT_ACCELERATION, LIMIT_STROKE, LIMIT_VELOCITY,
                                    HeaveRollPitchLimits)
+from .distribution import LogHistogram
 from .tyre_horizontal import TyreWeberResult, evaluate_wheel_loads, tyre_parameters
 from .vibration import EvaluationConfig, VibrationResult, disturbance_inputs, evaluate_record
 from .weber import (CueDeviation, TransientResult, horizontal_cue_deviation, level_to_subject,
@@ -44,6 +45,7 @@ __all__ = [
     'AnalysisError',
     'AnalysisResult',
     'Series',
+    'WeberOnlineStatistics',
     'analyze',
     'lockstep_indices',
     'sample_rate_of',
@@ -175,14 +177,6 @@ def _selected(series: Series, name: str, step_ns: np.ndarray, period_ns: int) ->
     return out
 
 
-def _quantiles(values: np.ndarray, levels: tuple[float, ...]) -> dict[str, float]:
-    finite = values[np.isfinite(values)]
-    if finite.size == 0:
-        return {f'{q:g}': math.nan for q in levels}
-    return {f'{q:g}': float(v) for q, v in zip(levels, np.quantile(finite, levels),
-                                               strict=True)}
-
-
 _HEXAPOD_LEVELS = (('stroke', LIMIT_STROKE), ('velocity', LIMIT_VELOCITY),
                    ('acceleration', LIMIT_ACCELERATION))
 
@@ -223,22 +217,55 @@ def _hexapod(series: Series, limits: HeaveRollPitchLimits) -> dict[str, dict[str
     return result
 
 
+class WeberOnlineStatistics:
+    """Whole-run statistics of the online Weber ratio, accumulated block by block in fixed
+    memory (the evaluator node feeds every block, the offline analysis the whole record)."""
+
+    def __init__(self, config: EvaluationConfig) -> None:
+        self._levels = config.quantiles
+        self._direction_threshold_deg = config.weber.direction_threshold_deg
+        self._kappa = LogHistogram(config.quantile_resolution)
+        self._direction_deg = LogHistogram(config.quantile_resolution)
+        self.samples = 0
+        self._kappa_above_1 = 0
+        self._direction_above = 0
+
+    def add(self, cue: CueDeviation) -> None:
+        kappa = np.asarray(cue.kappa, dtype=float)
+        direction = np.degrees(np.asarray(cue.direction_rad, dtype=float))
+        finite_direction = direction[np.isfinite(direction)]
+        self.samples += kappa.size
+        self._kappa_above_1 += int(np.count_nonzero(kappa > 1.0))
+        self._direction_above += int(np.count_nonzero(
+            finite_direction > self._direction_threshold_deg))
+        self._kappa.add(kappa[np.isfinite(kappa)])
+        self._direction_deg.add(finite_direction)
+
+    @staticmethod
+    def _quantiles(histogram: LogHistogram, levels: tuple[float, ...]) -> dict[str, float]:
+        return {f'{q:g}': v for q, v in zip(levels, histogram.quantiles(levels), strict=True)}
+
+    def summary(self, intended_from: str) -> dict[str, Any]:
+        samples = self.samples
+        evaluated = self._direction_deg.count
+        return {
+            'intended_cue_from': intended_from,
+            'kappa_quantiles': self._quantiles(self._kappa, self._levels),
+            'kappa_share_above_1': self._kappa_above_1 / samples if samples else math.nan,
+            'direction_deviation_deg_quantiles': self._quantiles(self._direction_deg,
+                                                                 self._levels),
+            'direction_share_above_threshold': (self._direction_above / evaluated
+                                                if evaluated else 0.0),
+            'direction_evaluated_share': evaluated / samples if samples else 0.0,
+        }
+
+
 def weber_online_summary(cue: CueDeviation, config: EvaluationConfig,
                          intended_from: str) -> dict[str, Any]:
-    """Whole-run statistics of the online Weber ratio (shared with the evaluator node)."""
-    levels = config.quantiles
-    finite_direction = cue.direction_rad[np.isfinite(cue.direction_rad)]
-    samples = cue.kappa.size
-    return {
-        'intended_cue_from': intended_from,
-        'kappa_quantiles': _quantiles(cue.kappa, levels),
-        'kappa_share_above_1': float(np.mean(cue.kappa > 1.0)) if samples else math.nan,
-        'direction_deviation_deg_quantiles': _quantiles(np.degrees(cue.direction_rad), levels),
-        'direction_share_above_threshold': (
-            float(np.mean(np.degrees(finite_direction) > config.weber.direction_threshold_deg))
-            if finite_direction.size else 0.0),
-        'direction_evaluated_share': float(finite_direction.size / samples) if samples else 0.0,
-    }
+    """Whole-run statistics of the online Weber ratio of a whole record."""
+    statistics = WeberOnlineStatistics(config)
+    statistics.add(cue)
+    return statistics.summary(intended_from)
 
 
 def analyze(series: Mapping[str, Series], config: EvaluationConfig | None = None, *,

@@ -35,6 +35,7 @@ import numpy as np
 from scipy import signal
 
 from wmds_sim.core.schema import ConfigError, param
+from .distribution import LogHistogram
 from .tyre_horizontal import TyreHorizontalConfig
 from .weber import WeberConfig
 from .weighting import WEIGHTINGS, WeightingFilter
@@ -111,6 +112,11 @@ class EvaluationConfig:
     quantiles: tuple[float, ...] = param((0.5, 0.9, 0.99, 1.0), ge=0.0, le=1.0,
                                          doc='TVV quantiles reported over the run',
                                          source='dissertation §3.1.2, §8.8.4.2')
+    quantile_resolution: float = param(
+        1e-3, gt=0.0, le=0.5,
+        doc='relative bin width of the whole-run quantiles (TVV, Weber): counted in fixed '
+            'memory, error at most half of it (minimum and maximum exact)',
+        source='docs/evaluation.md#whole-run-quantiles')
     publish_rate_hz: float = param(10.0, unit='Hz', gt=0.0,
                                    doc='rate of the evaluator node output',
                                    source='docs/evaluation.md')
@@ -336,7 +342,7 @@ class VibrationEvaluator:
         self.reset()
 
     def reset(self) -> None:
-        """Forget everything: filters, running windows, statistics and the TVV history."""
+        """Forget everything: filters, running windows and statistics."""
         self._filter_state: np.ndarray | None = None
         self._running.reset()
         self._last_rate: np.ndarray | None = None
@@ -347,7 +353,7 @@ class VibrationEvaluator:
         self._mtvv_ms = np.zeros(len(DOFS))
         self._max_tvv = 0.0
         self._exceeding = 0
-        self._history: list[np.ndarray] = []
+        self._tvv_distribution = LogHistogram(self.config.quantile_resolution)
         self._latest: RunningBlock | None = None
 
     # -- per-block path -------------------------------------------------------------------
@@ -428,7 +434,7 @@ class VibrationEvaluator:
             self._mtvv_ms = np.maximum(self._mtvv_ms, mean_squares.max(axis=0))
             self._max_tvv = max(self._max_tvv, float(tvv.max()))
             self._exceeding += int(np.count_nonzero(tvv > self.config.threshold_mps2))
-            self._history.append(tvv)
+            self._tvv_distribution.add(tvv)
             self._latest = running
         return running
 
@@ -475,14 +481,6 @@ class VibrationEvaluator:
             'evaluated_time_s': self.evaluated_time_s,
         }
 
-    def tvv_history(self) -> np.ndarray:
-        """TVV of every evaluated sample, m/s^2."""
-        if not self._history:
-            return np.empty(0)
-        if len(self._history) > 1:
-            self._history = [np.concatenate(self._history)]
-        return self._history[0]
-
     def statistics(self) -> VibrationStatistics:
         """Whole-run statistics of everything evaluated so far."""
         if self._samples == 0:
@@ -494,10 +492,8 @@ class VibrationEvaluator:
         with np.errstate(divide='ignore', invalid='ignore'):
             crest = np.where(overall_rms > 0.0, self._peak / overall_rms, np.nan)
         vdv = (self._sum_fourth / fs) ** 0.25
-        history = self.tvv_history()
         levels = self.config.quantiles
-        quantiles = dict(zip(levels, (float(v) for v in np.quantile(history, levels)),
-                             strict=True))
+        quantiles = dict(zip(levels, self._tvv_distribution.quantiles(levels), strict=True))
         return VibrationStatistics(
             samples=self._samples,
             duration_s=self.evaluated_time_s,

@@ -44,7 +44,9 @@ the last one: the first of a stamp wins).
 On shutdown (``close()``) the node evaluates what is still pending and writes
 ``<run.directory>/evaluation_summary.json`` (the whole-run statistics, with the same keys as the
 ``vibration`` and ``weber_online`` sections of ``wmds analyze``'s summary, which reproduces them
-from the recorded bag to 1e-9 relative) and its publication counts.
+from the recorded bag to 1e-9 relative) and its publication counts. The whole-run quantiles
+are counted in fixed-size histograms (:mod:`wmds_eval.core.distribution`), so the node's memory
+does not grow with the length of the run.
 """
 
 from __future__ import annotations
@@ -70,10 +72,10 @@ from wmds_sim.ros_adapter.publishers import ContractPublishers, message_type, su
 from wmds_sim.ros_adapter.runner import main_for
 
 from wmds_eval.bagio import rpy_from_quaternion
-from wmds_eval.core.analysis import weber_online_summary
+from wmds_eval.core.analysis import WeberOnlineStatistics
 from wmds_eval.core.vibration import (EvaluationConfig, VibrationError, VibrationEvaluator,
                                       disturbance_inputs)
-from wmds_eval.core.weber import CueDeviation, horizontal_cue_deviation, level_to_subject
+from wmds_eval.core.weber import horizontal_cue_deviation, level_to_subject
 from wmds_eval.report import json_ready
 
 __all__ = ['REFERENCE_BOUNDS', 'REFERENCE_TOPICS', 'SUMMARY_FILE', 'EvaluatorNode', 'main']
@@ -173,7 +175,7 @@ class EvaluatorNode(Node):
         self._first_ns: int | None = None
         self._last_ns: int | None = None
         self.evaluator = VibrationEvaluator(self.config)
-        self._cue_history: list[CueDeviation] = []
+        self.weber_statistics = WeberOnlineStatistics(self.config)
         self._last_cue: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._closed = False
         self._vibration_type = message_type(contract.topic('evaluation/vibration').type)
@@ -300,7 +302,7 @@ class EvaluatorNode(Node):
         self.evaluator.process(translational, angular)
         felt_subject = level_to_subject(felt, attitude[:, 0], attitude[:, 1])[:, :2]
         cue = horizontal_cue_deviation(felt_subject, np.array(block.intended), self.config.weber)
-        self._cue_history.append(cue)
+        self.weber_statistics.add(cue)
         direction = float(cue.direction_rad[-1])
         if not math.isfinite(direction):
             direction = 0.0  # undefined (imperceptible forces): published as no deviation
@@ -328,25 +330,14 @@ class EvaluatorNode(Node):
 
     # -- whole run -----------------------------------------------------------------------------
 
-    def cue_history(self) -> CueDeviation:
-        """Per-sample Weber ratio and direction deviation of the whole run so far."""
-        if not self._cue_history:
-            empty = np.empty(0)
-            return CueDeviation(empty, empty, empty, empty)
-        if len(self._cue_history) > 1:
-            self._cue_history = [CueDeviation(*(np.concatenate(column) for column in
-                                                zip(*self._cue_history, strict=True)))]
-        return self._cue_history[0]
-
     def summary(self) -> dict[str, Any]:
         """Whole-run statistics (``evaluation_summary.json``)."""
         try:
             vibration = self.evaluator.statistics().to_dict()
         except VibrationError:
             vibration = None  # nothing evaluated
-        cue = self.cue_history()
-        weber = (weber_online_summary(cue, self.config, 'motion/reference_specific_force')
-                 if cue.kappa.size else None)
+        weber = (self.weber_statistics.summary('motion/reference_specific_force')
+                 if self.weber_statistics.samples else None)
         return {
             'source': f'evaluator node {self.get_fully_qualified_name()}',
             'run': {'name': self.run.name, 'seed': self.run.seed,
