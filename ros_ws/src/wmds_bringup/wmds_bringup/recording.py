@@ -340,8 +340,7 @@ def _scan(bag: Path):  # noqa: ANN202 - McapScan
     from wmds_eval.mcap_records import scan
 
     result = scan(_mcap_file(Path(bag)))
-    if result.damage and result.damage[0].offset == 0 and result.profile is None \
-            and 'not an MCAP file' in result.damage[0].reason:
+    if result.damage and result.damage[0].kind == 'format':
         msg = f'{result.path}: {result.damage[0].reason}'
         raise BagRecoveryError(msg)
     return result
@@ -378,7 +377,7 @@ def recover_bag(bag: Path, destination: Path) -> RecoveredBag:
                            receive_ns=message.log_time)
     summary = recorder.close()
     lost = len(result.messages) != summary.message_count or any(
-        'truncated' not in item.reason for item in result.damage)
+        item.kind != 'truncated' for item in result.damage)
     return RecoveredBag(result.path, recorder.bag_dir, summary.message_count, summary.topics,
                         result.complete, tuple(item.reason for item in result.damage), lost)
 

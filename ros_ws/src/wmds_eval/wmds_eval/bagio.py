@@ -22,14 +22,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import struct
-import zlib
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from . import mcap_records
 from .core.analysis import Series
 
 __all__ = [
@@ -73,8 +72,6 @@ REQUIRED_TOPICS: tuple[str, ...] = ('subject_imu',)
 RUN_MANIFEST = 'wmds_run'
 """Name of the MCAP metadata record holding the run manifest (``wmds_bringup.recording``)."""
 
-_MAGIC = b'\x89MCAP0\r\n'
-
 
 class BagError(Exception):
     """A bag cannot be analysed; the message names the file or topic and the problem."""
@@ -110,96 +107,8 @@ class BagTypeError(BagError):
 
 # -- MCAP structural scan -------------------------------------------------------------------
 
-def _string(body: bytes, offset: int) -> tuple[str, int]:
-    (length,) = struct.unpack_from('<I', body, offset)
-    start = offset + 4
-    return body[start:start + length].decode('utf-8', 'replace'), start + length
-
-
-def _map(body: bytes, offset: int) -> dict[str, str]:
-    (length,) = struct.unpack_from('<I', body, offset)
-    position, end = offset + 4, offset + 4 + length
-    result = {}
-    while position < end:
-        key, position = _string(body, position)
-        value, position = _string(body, position)
-        result[key] = value
-    return result
-
-
-def _decompress(path: Path, compression: str, data: bytes, size: int) -> bytes | None:
-    if compression == '':
-        return data
-    try:
-        if compression == 'zstd':
-            try:
-                from compression import zstd  # type: ignore[import-not-found]
-            except ImportError:
-                from backports import zstd  # type: ignore[import-not-found,no-redef]
-            return zstd.decompress(data)
-        if compression == 'lz4':
-            import lz4.frame  # type: ignore[import-not-found]
-            return lz4.frame.decompress(data)
-    except ImportError:
-        return None  # cannot check this chunk here; rosbags will decode it
-    except Exception as err:  # noqa: BLE001 - any decoder failure means a damaged chunk
-        msg = f'{path}: a {compression} chunk cannot be decompressed ({err})'
-        raise BagCorruptError(msg) from err
-    msg = f'{path}: unsupported chunk compression {compression!r}'
-    raise BagCorruptError(msg)
-
-
-def _scan_records(path: Path, data: bytes, start: int, end: int, schemas: set[int],
-                  channels: dict[int, tuple[int, str]], *, top_level: bool,
-                  metadata: dict[str, dict[str, str]] | None = None) -> bool:
-    """Walk records in data[start:end]; return True when the footer was reached."""
-    offset = start
-    while offset < end:
-        if offset + 9 > end:
-            msg = f'{path}: truncated: a record header at byte {offset} runs past the end'
-            raise BagTruncatedError(msg)
-        opcode = data[offset]
-        (length,) = struct.unpack_from('<Q', data, offset + 1)
-        body_start = offset + 9
-        body_end = body_start + length
-        if body_end > end:
-            msg = (f'{path}: truncated: record 0x{opcode:02x} at byte {offset} needs {length} '
-                   f'bytes, the {"file" if top_level else "chunk"} ends first')
-            raise BagTruncatedError(msg)
-        body = data[body_start:body_end]
-        if opcode == 0x03:  # Schema
-            (schema_id,) = struct.unpack_from('<H', body, 0)
-            schemas.add(schema_id)
-        elif opcode == 0x04:  # Channel
-            channel_id, schema_id = struct.unpack_from('<HH', body, 0)
-            topic, _ = _string(body, 4)
-            channels[channel_id] = (schema_id, topic)
-        elif opcode == 0x06 and top_level:  # Chunk
-            _, _, size, crc = struct.unpack_from('<QQQI', body, 0)
-            compression, pos = _string(body, 28)
-            (records_length,) = struct.unpack_from('<Q', body, pos)
-            records = body[pos + 8:pos + 8 + records_length]
-            if len(records) != records_length:
-                msg = f'{path}: truncated: a chunk at byte {offset} ends early'
-                raise BagTruncatedError(msg)
-            raw = _decompress(path, compression, records, size)
-            if raw is not None:
-                if crc and zlib.crc32(raw) != crc:
-                    msg = (f'{path}: corrupt: chunk at byte {offset} fails its CRC check '
-                           f'(stored 0x{crc:08x}, computed 0x{zlib.crc32(raw):08x})')
-                    raise BagCorruptError(msg)
-                _scan_records(path, raw, 0, len(raw), schemas, channels, top_level=False)
-        elif opcode == 0x0C and top_level and metadata is not None:  # Metadata
-            try:
-                name, position = _string(body, 0)
-                metadata[name] = _map(body, position)
-            except struct.error as err:
-                msg = f'{path}: corrupt: the metadata record at byte {offset} is damaged ({err})'
-                raise BagCorruptError(msg) from None
-        elif opcode == 0x02 and top_level:  # Footer
-            return True
-        offset = body_end
-    return False
+_ERRORS: dict[str, type[BagError]] = {'format': BagFormatError, 'truncated': BagTruncatedError,
+                                      'corrupt': BagCorruptError, 'schema': BagSchemaError}
 
 
 def scan_mcap(path: str | Path) -> dict[int, tuple[int, str]]:
@@ -213,28 +122,18 @@ def scan_mcap(path: str | Path) -> dict[int, tuple[int, str]]:
 
 
 def _scan_mcap(path: Path) -> tuple[dict[int, tuple[int, str]], dict[str, dict[str, str]]]:
-    """:func:`scan_mcap`, plus the file's metadata records {name: {key: value}}."""
-    data = path.read_bytes()
-    if data[:8] != _MAGIC:
-        msg = f'{path}: not an MCAP file (wrong magic {data[:8]!r}, expected {_MAGIC!r})'
-        raise BagFormatError(msg)
-    if len(data) < 16 or data[-8:] != _MAGIC:
-        msg = f'{path}: truncated: the file ends without the closing MCAP magic'
-        raise BagTruncatedError(msg)
-    schemas: set[int] = set()
-    channels: dict[int, tuple[int, str]] = {}
-    metadata: dict[str, dict[str, str]] = {}
-    if not _scan_records(path, data, 8, len(data) - 8, schemas, channels, top_level=True,
-                         metadata=metadata):
-        msg = f'{path}: truncated: no footer record before the end of the file'
-        raise BagTruncatedError(msg)
-    for channel_id, (schema_id, topic) in sorted(channels.items()):
-        if schema_id == 0 or schema_id not in schemas:
-            msg = (f'{path}: topic {topic!r} (channel {channel_id}) refers to schema '
-                   f'{schema_id}, which the file does not contain: the message definition is '
-                   f'missing')
-            raise BagSchemaError(msg)
-    return channels, metadata
+    """:func:`scan_mcap`, plus the file's metadata records {name: {key: value}}.
+
+    The record walk is :func:`wmds_eval.mcap_records.scan` (the tolerant reader of ``wmds bag``);
+    here its first problem, in file order, is an error.
+    """
+    result = mcap_records.scan(path, keep_messages=False)
+    if result.damage:
+        first = result.damage[0]
+        msg = f'{path}: {first.reason}'
+        raise _ERRORS[first.kind](msg)
+    return ({channel.id: (channel.schema_id, channel.topic)
+             for channel in result.channels.values()}, result.metadata)
 
 
 # -- typestore ------------------------------------------------------------------------------

@@ -49,8 +49,16 @@ class Message(NamedTuple):
 
 
 class Damage(NamedTuple):
+    """One problem of the file: where, what (``'<kind>: ...'``) and its kind.
+
+    Kinds: ``format`` (not an MCAP file), ``truncated`` (the data ends early: what a crash or a
+    cut copy leaves, nothing that was written is lost), ``corrupt`` (a damaged chunk or record:
+    its content is lost), ``schema`` (a channel without its message definition).
+    """
+
     offset: int
     reason: str
+    kind: str
 
 
 class McapScan(NamedTuple):
@@ -105,6 +113,10 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
     raise ValueError(msg)
 
 
+_RECORD_NAMES = {_HEADER: 'header', _SCHEMA: 'schema', _CHANNEL: 'channel', _MESSAGE: 'message',
+                 _CHUNK: 'chunk', _METADATA: 'metadata'}
+
+
 def _records(data: bytes, start: int, end: int) -> Iterator[tuple[int, int, bytes]]:
     """(offset, opcode, body) of each record; stops where a record runs past ``end``."""
     offset = start
@@ -117,8 +129,22 @@ def _records(data: bytes, start: int, end: int) -> Iterator[tuple[int, int, byte
         offset += 9 + length
 
 
-def scan(path: str | Path) -> McapScan:
+def _overrun(data: bytes, offset: int, end: int, container: str) -> str | None:
+    """What stopped a walk at ``offset`` before ``end`` (None: it reached the end)."""
+    if offset >= end:
+        return None
+    if offset + 9 > end:
+        return f'a record header at byte {offset} runs past the end of the {container}'
+    (length,) = struct.unpack_from('<Q', data, offset + 1)
+    return (f'record 0x{data[offset]:02x} at byte {offset} needs {length} bytes, the '
+            f'{container} ends first')
+
+
+def scan(path: str | Path, *, keep_messages: bool = True) -> McapScan:
     """Read every intact record of an MCAP file; never raises for damaged content.
+
+    ``damage`` lists the problems in file order (a missing closing magic first).
+    ``keep_messages=False`` checks the file without holding its messages.
 
     Raises
     ------
@@ -130,9 +156,14 @@ def scan(path: str | Path) -> McapScan:
     result = McapScan(path, None, {}, {}, [], {}, [], False, 0)
     damage = result.damage
     if data[:8] != MAGIC:
-        damage.append(Damage(0, f'not an MCAP file (starts with {data[:8]!r})'))
+        damage.append(Damage(0, f'not an MCAP file (wrong magic {data[:8]!r}, expected '
+                                f'{MAGIC!r})', 'format'))
         return result
-    end = len(data) - 8 if data.endswith(MAGIC) and len(data) >= 16 else len(data)
+    closed = len(data) >= 16 and data.endswith(MAGIC)
+    end = len(data) - 8 if closed else len(data)
+    if not closed:
+        damage.append(Damage(len(data), 'truncated: the file ends without the closing MCAP magic',
+                             'truncated'))
     footer = False
     chunks = 0
     position = 8
@@ -148,31 +179,42 @@ def scan(path: str | Path) -> McapScan:
                 (length,) = struct.unpack_from('<Q', body, pos)
                 raw = _decompress(compression, body[pos + 8:pos + 8 + length], size)
                 if crc and zlib.crc32(raw) != crc:
-                    damage.append(Damage(offset, f'chunk at byte {offset} fails its CRC check'))
+                    damage.append(Damage(offset, f'corrupt: chunk at byte {offset} fails its CRC '
+                                                 f'check (stored 0x{crc:08x}, computed '
+                                                 f'0x{zlib.crc32(raw):08x})', 'corrupt'))
                     continue
-                for _, inner_opcode, inner in _records(raw, 0, len(raw)):
-                    _read_record(inner_opcode, inner, result)
+                inner_end = 0
+                for inner_offset, inner_opcode, inner in _records(raw, 0, len(raw)):
+                    inner_end = inner_offset + 9 + len(inner)
+                    if inner_opcode != _MESSAGE or keep_messages:
+                        _read_record(inner_opcode, inner, result)
+                problem = _overrun(raw, inner_end, len(raw), f'chunk at byte {offset}')
+                if problem:
+                    damage.append(Damage(offset, f'corrupt: {problem}', 'corrupt'))
+                    continue
                 chunks += 1
             elif opcode == _FOOTER:
                 footer = True
-            else:
+            elif opcode != _MESSAGE or keep_messages:
                 _read_record(opcode, body, result)
         except (ValueError, struct.error, UnicodeDecodeError) as err:
-            damage.append(Damage(offset, f'record 0x{opcode:02x} at byte {offset} is damaged '
-                                         f'({err})'))
+            name = _RECORD_NAMES.get(opcode, f'0x{opcode:02x}')
+            damage.append(Damage(offset, f'corrupt: the {name} record at byte {offset} is '
+                                         f'damaged ({err})', 'corrupt'))
         except Exception as err:  # noqa: BLE001 - decompressors raise their own error types
-            damage.append(Damage(offset, f'chunk at byte {offset} cannot be decompressed '
-                                         f'({type(err).__name__}: {err})'))
-    if not footer and position < end:
-        damage.append(Damage(position, f'truncated: the data ends inside a record at byte '
-                                       f'{position}'))
-    elif not footer:
-        damage.append(Damage(position, f'truncated: the file ends at byte {position} without '
-                                       f'a footer (it was never closed)'))
+            damage.append(Damage(offset, f'corrupt: the chunk at byte {offset} cannot be '
+                                         f'decompressed ({type(err).__name__}: {err})',
+                                 'corrupt'))
+    if not footer:
+        problem = _overrun(data, position, end, 'file')
+        damage.append(Damage(position, f'truncated: {problem}' if problem else
+                             'truncated: no footer record before the end of the file (it was '
+                             'never closed)', 'truncated'))
     for channel in result.channels.values():
-        if channel.schema_id not in result.schemas:
-            damage.append(Damage(0, f'topic {channel.topic!r} refers to schema '
-                                    f'{channel.schema_id}, which the file does not contain'))
+        if channel.schema_id == 0 or channel.schema_id not in result.schemas:
+            damage.append(Damage(0, f'topic {channel.topic!r} (channel {channel.id}) refers to '
+                                    f'schema {channel.schema_id}, which the file does not '
+                                    f'contain: the message definition is missing', 'schema'))
     return result._replace(profile=profile, footer=footer, chunks=chunks)
 
 
