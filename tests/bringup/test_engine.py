@@ -295,10 +295,10 @@ def test_a_vehicle_standing_on_a_flat_floor_feels_no_vibration():
     # Exact static equilibrium on a flat floor: only round-off is left.
     assert passive.summary()['tvv']['max_mps2'] < 1e-9
     clc = run_offline(_config('tyre_sprung_solid_clc', **still))
-    # CLC integrates the 0.00335 m/s^2 between the plant's g = 9.81 and the controller's
-    # 9.80665 m/s^2 (reported as an open point); the response stays far below the 0.015 m/s^2
-    # perception threshold.
-    assert clc.summary()['tvv']['max_mps2'] < 0.015 / 10.0
+    # The controller's gravity is the plant's (one constant, wmds_sim.core.params): at rest its
+    # heave loop sees no error and leaves the hexapod where it is. (With 9.80665 against the
+    # plant's 9.81 it integrated the 0.00335 m/s^2 difference: ~1e-3 m/s^2 TVV.)
+    assert clc.summary()['tvv']['max_mps2'] < 1e-9
 
 
 @pytest.mark.slow

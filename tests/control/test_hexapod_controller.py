@@ -30,9 +30,10 @@ from wmds_control.core.synthesis import (
     plant_model,
 )
 from wmds_eval.core.weighting import digital_sos
+from wmds_sim.core.params import GRAVITY_MPS2
 from wmds_sim.core.schema import ConfigError, from_mapping
 
-G = 9.80665
+G = GRAVITY_MPS2
 RATE = 1000.0
 DT = 1.0 / RATE
 LIMITS = HexapodLimits(

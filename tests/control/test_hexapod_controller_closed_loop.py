@@ -32,8 +32,9 @@ from wmds_control.core.synthesis import (
 )
 from wmds_eval.core.weighting import digital_sos
 from wmds_sim.core.hexapod import HexapodConfig, hexapod_limits
+from wmds_sim.core.params import GRAVITY_MPS2
 
-G = 9.80665
+G = GRAVITY_MPS2
 RATE = 1000.0
 DT = 1.0 / RATE
 AXIS = {'roll': 0, 'pitch': 1}

@@ -42,12 +42,12 @@ from wmds_control.core.hexapod_controller import (  # noqa: E402
 )
 from wmds_msgs.msg import HexapodSetpoint, HexapodState, TiltCommand  # noqa: E402
 from wmds_sim.core.hexapod import quaternion_from_rpy, rpy_from_quaternion  # noqa: E402
-from wmds_sim.core.params import load_vehicle_parameters  # noqa: E402
+from wmds_sim.core.params import GRAVITY_MPS2, load_vehicle_parameters  # noqa: E402
 from wmds_sim.core.plant import PlantConfig  # noqa: E402
 from wmds_sim.core.schema import to_mapping  # noqa: E402
 from wmds_sim.ros_adapter.contract import qos_profile  # noqa: E402
 
-G = 9.80665
+G = GRAVITY_MPS2
 MS = 1_000_000
 STEPS = 300
 DRIVE_STEPS = 600       # realtime test: 0.6 s of inputs

@@ -19,7 +19,7 @@ from wmds_control.core.identification import (
     synchronise_trials,
 )
 from wmds_control.core.synthesis import SynthesisConfig, plant_model
-from wmds_sim.core.params import load_vehicle_parameters
+from wmds_sim.core.params import GRAVITY_MPS2, load_vehicle_parameters
 
 RATE = 1000.0
 
@@ -153,7 +153,7 @@ def _write_imu_bag(path, t, accel):
                 orientation_covariance=covariance,
                 angular_velocity=vector(x=0.0, y=0.0, z=0.0),
                 angular_velocity_covariance=covariance,
-                linear_acceleration=vector(x=0.0, y=0.0, z=9.80665 + value),
+                linear_acceleration=vector(x=0.0, y=0.0, z=GRAVITY_MPS2 + value),
                 linear_acceleration_covariance=covariance)
             writer.write(connection, int(stamp * 1e9),
                          store.serialize_cdr(message, imu_type.__msgtype__))

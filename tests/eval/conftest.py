@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from wmds_sim.core.params import GRAVITY_MPS2
 
-G = 9.80665
+G = GRAVITY_MPS2
 
 
 @dataclasses.dataclass(frozen=True)

@@ -26,6 +26,7 @@ from wmds_eval.core.weber import (horizontal_cue_deviation, level_to_subject,  #
                                   specific_force_in_subject_frame)
 from wmds_eval.core.weighting import analog_response  # noqa: E402
 from wmds_sim.core.hexapod import HexapodConfig, hexapod_limits  # noqa: E402
+from wmds_sim.core.params import GRAVITY_MPS2  # noqa: E402
 from wmds_sim.core.plant import PlantConfig  # noqa: E402
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
@@ -77,7 +78,7 @@ def test_analysis_numbers_match_the_core_on_the_same_signals(run_bag: Path,
     result = _analyze(signals.series, source=str(run_bag),
                      reference_period_ns=round(1e9 / run.rate_hz))
     config = EvaluationConfig(sample_rate_hz=run.rate_hz, angular_input='rate')
-    disturbance = run.felt - run.demanded - np.array([0.0, 0.0, 9.80665])
+    disturbance = run.felt - run.demanded - np.array([0.0, 0.0, GRAVITY_MPS2])
     direct = evaluate_record(disturbance, run.rates[:, :2] - run.tilt[:, 2:], config)
     summary = result.summary['vibration']
     # Same signals, same code path: equal to rounding of the summation order.

@@ -38,13 +38,14 @@ from wmds_eval.cli_analyze import analyse_bag  # noqa: E402
 from wmds_eval.core.analysis import REFERENCE_PERIOD_NS  # noqa: E402
 from wmds_eval.core.vibration import EvaluationConfig  # noqa: E402
 from wmds_msgs.msg import TiltCommand  # noqa: E402
+from wmds_sim.core.params import GRAVITY_MPS2  # noqa: E402
 from wmds_sim.core.schema import to_mapping  # noqa: E402
 from wmds_sim.ros_adapter.contract import load_contract, qos_profile  # noqa: E402
 from wmds_sim.ros_adapter.publishers import subscribe  # noqa: E402
 
 from support.processes import running  # noqa: E402
 
-G = 9.80665
+G = GRAVITY_MPS2
 IMU_NS = 1_000_000
 SLOT_NS = 10_000_000
 DURATION_NS = 2_000_000_000  # IMU samples 0 .. 2000 ms; the last one ends the last block

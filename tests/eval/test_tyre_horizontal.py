@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from wmds_eval.core import tyre_horizontal as th
+from wmds_sim.core.params import GRAVITY_MPS2
 from wmds_sim.core.schema import ConfigError, from_mapping
 
 FS = 1000.0
-G = 9.80665
+G = GRAVITY_MPS2
 
 
 def _loads(amplitude_n: float = 150.0, frequency_hz: float = 8.0, duration_s: float = 3.0,

@@ -11,6 +11,7 @@ import pytest
 
 from wmds_eval.core import vibration as v
 from wmds_eval.core.weighting import analog_response
+from wmds_sim.core.params import GRAVITY_MPS2
 from wmds_sim.core.schema import ConfigError, from_mapping
 
 FS = 1000.0
@@ -251,7 +252,7 @@ def test_config_is_frozen() -> None:
 
 
 def test_disturbance_inputs_remove_the_intended_motion_and_gravity() -> None:
-    felt = np.array([[1.5, 0.1, 9.80665 + 0.02]])
+    felt = np.array([[1.5, 0.1, GRAVITY_MPS2 + 0.02]])
     translational, angular = v.disturbance_inputs(felt, np.array([[0.01, -0.02, 0.3]]),
                                                   np.array([[1.5, 0.0]]),
                                                   np.array([[0.01, 0.0]]))

@@ -9,7 +9,7 @@ import pytest
 
 from wmds_eval.core import weber as wb
 
-G = wb.STANDARD_GRAVITY_MPS2
+G = wb.GRAVITY_MPS2
 
 
 @pytest.mark.parametrize(('delta_a', 'a_ref', 'kappa'), [

@@ -13,13 +13,13 @@ import re
 from collections.abc import Iterator
 from typing import Any, NamedTuple
 
+from wmds_sim.core.params import GRAVITY_MPS2
 from wmds_sim.ros_adapter.contract import TopicSpec
 from wmds_sim.ros_adapter.publishers import message_type
 
 #: Far beyond every plausible bound the contract and the nodes state (the widest is the
 #: 30 kN wheel load; odometry positions end at 1 km).
 ABSURD = 1.0e6
-GRAVITY_MPS2 = 9.80665
 WRONG_FRAME = 'not_a_contract_frame'
 
 #: Payload fields per message type, and whether a physical bound applies (``True``: NaN, +-Inf

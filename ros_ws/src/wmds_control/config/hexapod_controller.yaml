@@ -25,4 +25,4 @@ hexapod_controller:
   preview_highpass_hz: 0.2
   preview_noise_std_m: 0.0
   preview_seed: 0
-  gravity_mps2: 9.80665
+  gravity_mps2: 9.81

@@ -55,6 +55,7 @@ import numpy as np
 
 from wmds_sim.core.hexapod import hexapod_limits
 from wmds_sim.core.linear import excitation_pattern
+from wmds_sim.core.params import GRAVITY_MPS2
 from wmds_sim.core.resources import package_path
 from wmds_sim.core.schema import ConfigError, load_yaml, param
 
@@ -191,8 +192,9 @@ class HexapodControllerConfig:
                                        doc='white noise added to each previewed height',
                                        source='sensor model, docs/control.md')
     preview_seed: int = param(0, ge=0, doc='seed of the preview noise generator')
-    gravity_mps2: float = param(9.80665, unit='m/s^2', gt=0.0, doc='gravity',
-                                source='ISO 80000-3')
+    gravity_mps2: float = param(GRAVITY_MPS2, unit='m/s^2', gt=0.0,
+                                doc='gravity (on hardware: the local value)',
+                                source='wmds_sim.core.params.GRAVITY_MPS2 (dissertation)')
 
     def __post_init__(self) -> None:
         if self.rate_derivative_cutoff_hz >= self.rate_hz / 2.0:

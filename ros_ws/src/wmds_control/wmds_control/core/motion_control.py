@@ -57,6 +57,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from wmds_sim.core.params import GRAVITY_MPS2
 from wmds_sim.core.schema import param
 
 __all__ = [
@@ -80,8 +81,6 @@ __all__ = [
     'wheel_loads',
 ]
 
-GRAVITY_MPS2 = 9.81
-"""Gravitational acceleration of the dissertation (m/s²), as in ``wmds_sim.core.params``."""
 
 # uint8 codes of wmds_msgs/msg/WheelCommand.msg
 DISTRIBUTION_FMC = 0

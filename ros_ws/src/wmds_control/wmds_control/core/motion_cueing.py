@@ -49,6 +49,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy import linalg
 
+from wmds_sim.core.params import GRAVITY_MPS2
 from wmds_sim.core.schema import ConfigError, param
 
 __all__ = [
@@ -62,7 +63,6 @@ __all__ = [
     'motion_cueing',
 ]
 
-GRAVITY_MPS2 = 9.80665
 
 
 class MotionCueingError(ValueError):
@@ -571,6 +571,14 @@ def _tilt_target(force_mps2: float, tilt_max_rad: float) -> float:
     return max(-tilt_max_rad, min(tilt_max_rad, math.asin(ratio)))
 
 
+def _tilt_targets(force_mps2: np.ndarray, tilt_max_rad: float) -> np.ndarray:
+    """:func:`_tilt_target` of every sample. Through ``math.asin`` like the step: numpy's
+    vectorised ``arcsin`` (SIMD) may differ from libm by an ulp, and the tilt commands of the
+    node and of the record are equal to the last bit."""
+    return np.fromiter((_tilt_target(force, tilt_max_rad) for force in force_mps2.tolist()),
+                       dtype=float, count=force_mps2.size)
+
+
 # ----------------------------------------------------------------------------------------------
 # Whole record
 # ----------------------------------------------------------------------------------------------
@@ -615,10 +623,8 @@ def motion_cueing(config: MotionCueingConfig, accel_x_mps2: np.ndarray,
     fy = config.scaling * ay_v
     tilt_max = math.radians(config.tilt_max_deg)
     lowpass_x, lowpass_y = _ZohFilter(_lowpass_tf(config)), _ZohFilter(_lowpass_tf(config))
-    pitch_target = np.clip(np.arcsin(np.clip(-lowpass_x.run(fx, dt_s) / g, -1.0, 1.0)),
-                           -tilt_max, tilt_max)
-    roll_target = np.clip(np.arcsin(np.clip(lowpass_y.run(fy, dt_s) / g, -1.0, 1.0)),
-                          -tilt_max, tilt_max)
+    pitch_target = _tilt_targets(-lowpass_x.run(fx, dt_s), tilt_max)
+    roll_target = _tilt_targets(lowpass_y.run(fy, dt_s), tilt_max)
     pitch, pitch_rate, pitch_acc = _tilt_record(pitch_target, dt_s, config)
     roll, roll_rate, roll_acc = _tilt_record(roll_target, dt_s, config)
     tilt_x = -g * np.sin(pitch)

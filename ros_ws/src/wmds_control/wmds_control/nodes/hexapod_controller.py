@@ -68,7 +68,7 @@ from rclpy.node import Node
 from wmds_sim.core.hexapod import quaternion_from_rpy, rpy_from_quaternion
 from wmds_sim.core.input_guard import InputGuard
 from wmds_sim.core.lockstep import MISSING, Inbox
-from wmds_sim.core.params import VehicleParams
+from wmds_sim.core.params import GRAVITY_MPS2, VehicleParams
 from wmds_sim.core.plant import PlantConfig
 from wmds_sim.core.road import RoadConfig, RoadError, surface_from_config
 from wmds_sim.core.run import RunConfig
@@ -112,7 +112,7 @@ WATCHDOG_PERIOD_S = 0.005
 #: ordinary scheduling hiccups of a loaded machine last about 0.1 s.
 TIME_MASTER_LOST_TIMEOUTS = 2.0
 _ZERO3 = (0.0, 0.0, 0.0)
-_GRAVITY3 = (0.0, 0.0, 9.80665)
+_GRAVITY3 = (0.0, 0.0, GRAVITY_MPS2)
 
 
 class _Imu(NamedTuple):

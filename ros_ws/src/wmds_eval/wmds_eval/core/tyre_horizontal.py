@@ -32,8 +32,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from wmds_sim.core.params import GRAVITY_MPS2
 from wmds_sim.core.schema import ConfigError, param
-from .weber import STANDARD_GRAVITY_MPS2, WeberConfig, weber_ratio
+
+from .weber import WeberConfig, weber_ratio
 
 __all__ = [
     'PNEUMATIC_205_60_R15',
@@ -202,7 +204,7 @@ def simulate_constant_moment(wheel_loads_n: object, sample_rate_hz: float,
                              a_ref_mps2: object, tyre: TyreParameters, *,
                              speed_mps: float, static_loads_n: object | None = None,
                              substeps: int = 1,
-                             gravity_mps2: float = STANDARD_GRAVITY_MPS2
+                             gravity_mps2: float = GRAVITY_MPS2
                              ) -> tuple[np.ndarray, np.ndarray]:
     """Longitudinal tyre forces under constant drive moments and a varying wheel load.
 

@@ -34,7 +34,9 @@ from typing import NamedTuple
 import numpy as np
 from scipy import signal
 
+from wmds_sim.core.params import GRAVITY_MPS2
 from wmds_sim.core.schema import ConfigError, param
+
 from .distribution import LogHistogram
 from .tyre_horizontal import TyreHorizontalConfig
 from .weber import WeberConfig
@@ -531,7 +533,7 @@ def evaluate_record(translational: object, angular: object,
 def disturbance_inputs(felt_level_mps2: object, rates_radps: object,
                        demanded_xy_mps2: object | None = None,
                        tilt_rates_radps: object | None = None, *,
-                       gravity_mps2: float = 9.80665) -> tuple[np.ndarray, np.ndarray]:
+                       gravity_mps2: float = GRAVITY_MPS2) -> tuple[np.ndarray, np.ndarray]:
     """Evaluator inputs from the subject IMU: the motion that motion cueing did not intend.
 
     The one definition shared by the evaluator node and the offline analysis (docs/evaluation.md

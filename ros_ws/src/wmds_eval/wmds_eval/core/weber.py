@@ -34,10 +34,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from wmds_sim.core.params import GRAVITY_MPS2
 from wmds_sim.core.schema import param
 
 __all__ = [
-    'STANDARD_GRAVITY_MPS2',
     'CueDeviation',
     'TransientResult',
     'WeberConfig',
@@ -52,7 +52,6 @@ __all__ = [
     'weber_ratio',
 ]
 
-STANDARD_GRAVITY_MPS2 = 9.80665
 
 
 class WeberError(ValueError):
@@ -84,8 +83,9 @@ class WeberConfig:
     rotational_acceleration_threshold_degps2: float = param(
         6.0, unit='deg/s^2', gt=0.0, doc='unfiltered rotational acceleration',
         source='dissertation §2.4.3')
-    gravity_mps2: float = param(STANDARD_GRAVITY_MPS2, unit='m/s^2', gt=0.0,
-                                doc='gravitational acceleration', source='ISO 80000-3')
+    gravity_mps2: float = param(GRAVITY_MPS2, unit='m/s^2', gt=0.0,
+                                doc='gravitational acceleration (on hardware: the local value)',
+                                source='wmds_sim.core.params.GRAVITY_MPS2 (dissertation)')
 
 
 class CueDeviation(NamedTuple):
@@ -167,7 +167,7 @@ def level_to_subject(vectors_level: object, roll_rad: object, pitch_rad: object)
 
 def specific_force_in_subject_frame(accel_level_mps2: object, roll_rad: object,
                                     pitch_rad: object, *,
-                                    gravity_mps2: float = STANDARD_GRAVITY_MPS2) -> np.ndarray:
+                                    gravity_mps2: float = GRAVITY_MPS2) -> np.ndarray:
     """Specific force f = R^T (a + g e_z) felt by a subject tilted by (roll, pitch).
 
     Parameters
@@ -194,7 +194,7 @@ def specific_force_in_subject_frame(accel_level_mps2: object, roll_rad: object,
 
 def intended_specific_force(demanded_accel_xy_mps2: object, tilt_roll_rad: object,
                             tilt_pitch_rad: object, *,
-                            gravity_mps2: float = STANDARD_GRAVITY_MPS2) -> np.ndarray:
+                            gravity_mps2: float = GRAVITY_MPS2) -> np.ndarray:
     """Horizontal specific force (..., 2) motion cueing intends the subject to feel, m/s^2.
 
     The demanded horizontal platform acceleration plus the tilt-coordination share of gravity,

@@ -37,7 +37,9 @@ __all__ = [
 ]
 
 GRAVITY_MPS2 = 9.81
-"""Gravitational acceleration used throughout the dissertation (m/s^2)."""
+"""Gravitational acceleration of the dissertation (m/s^2): the one value of the project — the
+plant's world, the cueing, the controller and the evaluation all use it, so at rest the
+measured specific force minus gravity is zero."""
 
 SCHEMA_VERSION = 1
 """Version of the parameter-file layout understood by :func:`load_vehicle_parameters`."""

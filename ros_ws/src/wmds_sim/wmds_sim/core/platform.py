@@ -36,6 +36,7 @@ import math
 
 import numpy as np
 
+from .params import GRAVITY_MPS2
 from .schema import param
 
 __all__ = [
@@ -48,8 +49,6 @@ __all__ = [
     'WheelCommands',
     'wheel_positions',
 ]
-
-GRAVITY_MPS2 = 9.81
 
 TYRE_PRESETS: dict[str, dict[str, float]] = {
     # Solid Gumasol "Softy" band: r = 150 mm, mu_max = 0.8 (§2.6.1.1). "Low cornering stiffness,
