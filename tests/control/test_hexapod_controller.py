@@ -29,27 +29,15 @@ from wmds_control.core.synthesis import (
     parameters_from_result,
     plant_model,
 )
-from wmds_eval.core.weighting import digital_sos
+from support.controller_loops import DT, RATE, road, weighted_rms
 from wmds_sim.core.params import GRAVITY_MPS2
 from wmds_sim.core.schema import ConfigError, from_mapping
 
 G = GRAVITY_MPS2
-RATE = 1000.0
-DT = 1.0 / RATE
 LIMITS = HexapodLimits(
     stroke=(0.10, math.radians(15.0), math.radians(17.7)),      # digest §1.4 [D] tilt range
     velocity=(0.15, math.radians(30.0), math.radians(30.0)),    # 150 mm/s (§8.8.3)
     acceleration=(5.0, math.radians(170.0), math.radians(170.0)))  # 170 °/s² (§8.8.3)
-
-
-@pytest.fixture(scope='module')
-def synthesis() -> SynthesisConfig:
-    return SynthesisConfig()
-
-
-@pytest.fixture(scope='module')
-def solid_designs(synthesis):
-    return {dof: design_dof(synthesis, dof) for dof in ('heave', 'roll', 'pitch')}
 
 
 @pytest.fixture(scope='module')
@@ -107,34 +95,6 @@ class HeaveLoop:
         self.acc = self.mrb.step(delayed) + self.db.step(road_rate)
 
 
-def _road(duration_s: float, amplitude_m: float, seed: int = 1, shift_s: float = 0.0,
-          derivative: bool = True) -> np.ndarray:
-    """Road of amplitude 1/f (eq. 7.25), 0.5–80 Hz on a 0.1 Hz grid, random phases; its rate
-    (or, ``derivative=False``, its height) at ``t + shift_s``."""
-    f = np.arange(0.5, 80.0 + 1e-9, 0.1)
-    phase = np.random.default_rng(seed).uniform(0.0, 2 * np.pi, f.size)
-    t = np.arange(round(duration_s * RATE)) * DT + shift_s
-    out = np.zeros_like(t)
-    for chunk in np.array_split(np.arange(f.size), 20):
-        fk = f[chunk][:, None]
-        argument = 2 * np.pi * fk * t + phase[chunk][:, None]
-        if derivative:
-            out += np.sum(-amplitude_m * 2 * np.pi * np.sin(argument), axis=0)
-        else:
-            out += np.sum(amplitude_m / fk * np.cos(argument), axis=0)
-    return out
-
-
-def _road_rate(duration_s: float, amplitude_m: float, seed: int = 1) -> np.ndarray:
-    return _road(duration_s, amplitude_m, seed)
-
-
-def _weighted_rms(acc: np.ndarray, skip: int) -> float:
-    sos = digital_sos('Wk', RATE)   # the evaluation's W_k (within 0.73 % of ISO, 0.5–80 Hz)
-    weighted = scipy.signal.sosfilt(sos, acc)
-    return float(np.sqrt(np.mean(weighted[skip:] ** 2)))
-
-
 def _run_heave(controller, loop, road_rate, bias=None, preview=None):
     acc = np.empty(road_rate.size)
     setpoints = np.empty(road_rate.size)
@@ -189,14 +149,14 @@ def test_closed_loop_simulation_reproduces_the_synthesis_rho(synthesis, solid_de
     # 10 s = one period of the 0.1 Hz grid (≥ 3 lines in the 0.38 Hz half-power band of the
     # 7.8 Hz mode) after 3 s of settling.
     duration, skip = 13.0, 3000
-    road_rate = _road_rate(duration, amplitude_m=2e-6)
+    road_rate = road(duration, amplitude_m=2e-6)
     passive = HeaveLoop(synthesis)
     acc_passive = np.empty(road_rate.size)
     for k, u in enumerate(road_rate):
         passive.step(0.0, u)
         acc_passive[k] = passive.acc
     acc_controlled, _ = _run_heave(controller, HeaveLoop(synthesis), road_rate)
-    rho_sim = _weighted_rms(acc_controlled, skip) / _weighted_rms(acc_passive, skip)
+    rho_sim = weighted_rms(acc_controlled, skip, 'Wk') / weighted_rms(acc_passive, skip, 'Wk')
     # Brief: within 10 % of the linear synthesis (exact delay vs Padé, washout, 1 kHz).
     assert rho_sim == pytest.approx(solid_designs['heave'].clc.rho, rel=0.10)
 
@@ -252,15 +212,15 @@ def test_tilt_command_reaches_the_subject_unattenuated_up_to_5_hz(synthesis, sol
 
 def test_preview_feed_forward_cuts_the_residual_of_clc(synthesis, solid_designs):
     duration, skip = 13.0, 3000
-    road_rate = _road_rate(duration, amplitude_m=2e-6)
+    road_rate = road(duration, amplitude_m=2e-6)
     results = {}
     for mode in ('clc', 'preview'):
         controller = HexapodController(_config(mode_heave=mode, mode_roll='off',
                                                mode_pitch='off'), LIMITS,
                                        _parameters(solid_designs))
-        ahead = _road(duration, 2e-6, shift_s=controller.preview_lookahead_s, derivative=False)
+        ahead = road(duration, 2e-6, shift_s=controller.preview_lookahead_s, derivative=False)
         acc, _ = _run_heave(controller, HeaveLoop(synthesis), road_rate, preview=ahead)
-        results[mode] = _weighted_rms(acc, skip)
+        results[mode] = weighted_rms(acc, skip, 'Wk')
     # Linear analysis (preview_noise_sweep): ϱ 39 % → ≈ 1 % noise-free; the 0.2 Hz high-pass,
     # exact vs Padé delay and 1 kHz sampling leave more; a factor 4 is a safe margin.
     assert results['preview'] < 0.25 * results['clc']
@@ -333,14 +293,14 @@ def test_anti_windup_prevents_an_overshoot_burst_after_a_long_saturation(synthes
                                                                           suspension_designs):
     # The suspension heave law has an integrator (one zero at the origin), so a sensor bias
     # that drives the set-point into the stroke limit for 4 s would wind it up.
-    road = np.zeros(8000)
-    bias = np.where(np.arange(road.size) < 4000, -2.0, 0.0)
+    flat = np.zeros(8000)
+    bias = np.where(np.arange(flat.size) < 4000, -2.0, 0.0)
     results = {}
     for anti_windup in (True, False):
         controller = HexapodController(_config(mode_roll='off', mode_pitch='off',
                                                anti_windup=anti_windup), LIMITS,
                                        _parameters(suspension_designs))
-        _, setpoints = _run_heave(controller, HeaveLoop(synthesis, 'suspension'), road, bias)
+        _, setpoints = _run_heave(controller, HeaveLoop(synthesis, 'suspension'), flat, bias)
         assert np.max(setpoints[:4000]) == pytest.approx(LIMITS.stroke[0], abs=1e-9)
         after = setpoints[4000:]
         results[anti_windup] = {

@@ -26,17 +26,14 @@ from wmds_control.core.lti import DiscreteStateSpace, TransferFunction, c2d_stat
 from wmds_control.core.synthesis import (
     SynthesisConfig,
     actuator_tf,
-    design_dof,
     parameters_from_result,
     plant_model,
 )
-from wmds_eval.core.weighting import digital_sos
+from support.controller_loops import DT, RATE, road, weighted_rms
 from wmds_sim.core.hexapod import HexapodConfig, hexapod_limits
 from wmds_sim.core.params import GRAVITY_MPS2
 
 G = GRAVITY_MPS2
-RATE = 1000.0
-DT = 1.0 / RATE
 AXIS = {'roll': 0, 'pitch': 1}
 POSE = {'roll': 3, 'pitch': 4}
 # The plant's hexapod limits (what the engine and the graph use): roll 100 °/s², pitch
@@ -46,21 +43,11 @@ LIMITS = HexapodLimits(stroke=PLANT_LIMITS.stroke, velocity=PLANT_LIMITS.velocit
                        acceleration=PLANT_LIMITS.acceleration)
 
 
-@pytest.fixture(scope='module')
-def synthesis() -> SynthesisConfig:
-    return SynthesisConfig()
-
-
-@pytest.fixture(scope='module')
-def designs(synthesis):
-    return {dof: design_dof(synthesis, dof) for dof in ('heave', 'roll', 'pitch')}
-
-
-def _controller(designs, dof: str, **overrides) -> HexapodController:
+def _controller(solid_designs, dof: str, **overrides) -> HexapodController:
     modes = {f'mode_{d}': ('clc' if d == dof else 'off') for d in ('heave', 'roll', 'pitch')}
     config = replace(HexapodControllerConfig(), **modes, **overrides)
     return HexapodController(config, LIMITS, {d: parameters_from_result(r)
-                                              for d, r in designs.items()})
+                                              for d, r in solid_designs.items()})
 
 
 class AngleLoop:
@@ -118,41 +105,24 @@ def _run(controller: HexapodController | None, loop: AngleLoop, dof: str, road_r
     return out
 
 
-def _road_rate(duration_s: float, amplitude_m: float, seed: int = 1) -> np.ndarray:
-    """Rate of a road of amplitude 1/f (eq. 7.25), 0.5–80 Hz on a 0.1 Hz grid, random phases."""
-    f = np.arange(0.5, 80.0 + 1e-9, 0.1)
-    phase = np.random.default_rng(seed).uniform(0.0, 2 * np.pi, f.size)
-    t = np.arange(round(duration_s * RATE)) * DT
-    out = np.zeros_like(t)
-    for chunk in np.array_split(np.arange(f.size), 20):
-        argument = 2 * np.pi * f[chunk][:, None] * t + phase[chunk][:, None]
-        out += np.sum(-amplitude_m * 2 * np.pi * np.sin(argument), axis=0)
-    return out
-
-
-def _weighted_rms(acc: np.ndarray, skip: int) -> float:
-    # The evaluation's W_e (rotational acceleration, ISO 2631-1), as the synthesis' ϱ (7.27).
-    weighted = scipy.signal.sosfilt(digital_sos('We', RATE), acc)
-    return float(np.sqrt(np.mean(weighted[skip:] ** 2)))
-
-
 def _rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(values ** 2)))
 
 
 @pytest.mark.parametrize('dof', ['roll', 'pitch'])
-def test_closed_loop_roll_and_pitch_reproduce_the_synthesis_rho(synthesis, designs, dof):
+def test_closed_loop_roll_and_pitch_reproduce_the_synthesis_rho(synthesis, solid_designs, dof):
     # 10 s = one period of the 0.1 Hz road grid after 3 s of settling; 2 µm road: linear
     # regime, far from every limit (the governor keeps the full gain, checked below).
     duration, skip = 13.0, 3000
-    road_rate = _road_rate(duration, amplitude_m=2e-6)
+    road_rate = road(duration, amplitude_m=2e-6)
     passive = _run(None, AngleLoop(synthesis, dof), dof, road_rate)
-    controlled = _run(_controller(designs, dof), AngleLoop(synthesis, dof), dof, road_rate)
+    controlled = _run(_controller(solid_designs, dof), AngleLoop(synthesis, dof), dof, road_rate)
     assert np.min(controlled['gain']) == 1.0
-    rho_sim = _weighted_rms(controlled['acc'], skip) / _weighted_rms(passive['acc'], skip)
+    rho_sim = (weighted_rms(controlled['acc'], skip, 'We')
+               / weighted_rms(passive['acc'], skip, 'We'))
     # Within 10 % of the linear synthesis (exact delay vs 4th-order Padé, washout, the
     # differentiator's 100 Hz corner, 1 kHz sampling), and a real attenuation.
-    assert rho_sim == pytest.approx(designs[dof].clc.rho, rel=0.10)
+    assert rho_sim == pytest.approx(solid_designs[dof].clc.rho, rel=0.10)
     assert rho_sim < 0.6
 
 
@@ -169,17 +139,18 @@ def _transient(synthesis, dof: str, peak_ratio: float, n: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize('dof', ['roll', 'pitch'])
-def test_clc_recovers_from_a_disturbance_beyond_the_acceleration_limit(synthesis, designs, dof):
+def test_clc_recovers_from_a_disturbance_beyond_the_acceleration_limit(synthesis, solid_designs,
+                                                                        dof):
     # Four times the limit: the hexapod cannot follow for ~1 s. The linear design is stable
     # (gain margin 6 dB, stable for every gain down to 0.05); with the acceleration limit in the
     # loop the limiter's lag (up to 180° at 10 Hz) made the same loop limit-cycle at the limits
     # in the coupled plant (engine: roll 1.25 rad/s² r.m.s. vs 0.054 passive).
     n = 3000
     offset = _transient(synthesis, dof, 4.0, n)
-    road = np.zeros(n)
-    governed = _run(_controller(designs, dof), AngleLoop(synthesis, dof), dof, road, offset)
-    ungoverned = _run(_controller(designs, dof, governor=False), AngleLoop(synthesis, dof), dof,
-                      road, offset)
+    flat = np.zeros(n)
+    governed = _run(_controller(solid_designs, dof), AngleLoop(synthesis, dof), dof, flat, offset)
+    ungoverned = _run(_controller(solid_designs, dof, governor=False), AngleLoop(synthesis, dof),
+                      dof, flat, offset)
     limit = LIMITS.acceleration[1 + AXIS[dof]]
     first, last = slice(0, 300), slice(2000, 3000)
     for run in (governed, ungoverned):
@@ -200,11 +171,12 @@ def test_clc_recovers_from_a_disturbance_beyond_the_acceleration_limit(synthesis
 
 
 @pytest.mark.parametrize('dof', ['roll', 'pitch'])
-def test_the_governor_keeps_full_gain_below_its_share_of_the_limit(synthesis, designs, dof):
+def test_the_governor_keeps_full_gain_below_its_share_of_the_limit(synthesis, solid_designs, dof):
     # A transient whose demand stays below governor_margin × limit leaves the loop linear.
     n = 1500
     offset = _transient(synthesis, dof, 0.2, n)
-    run = _run(_controller(designs, dof), AngleLoop(synthesis, dof), dof, np.zeros(n), offset)
+    run = _run(_controller(solid_designs, dof), AngleLoop(synthesis, dof), dof, np.zeros(n),
+               offset)
     assert np.min(run['gain']) == 1.0
     assert np.max(np.abs(run['command_acc'])) < HexapodControllerConfig().governor_margin * \
         LIMITS.acceleration[1 + AXIS[dof]]
