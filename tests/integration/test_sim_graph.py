@@ -73,6 +73,24 @@ def test_a_short_run_records_every_contract_topic_at_its_rate(two_runs) -> None:
     assert summary['analysis']['report'].endswith('index.md')
 
 
+def test_the_bag_has_one_time_axis_the_simulated_one(two_runs) -> None:
+    run_dir, _, _ = two_runs
+    result = scan(next((run_dir / 'bag').glob('*.mcap')))
+    topics = {channel_id: channel.topic for channel_id, channel in result.channels.items()}
+    log_times: dict[str, list[int]] = {}
+    for message in result.messages:
+        log_times.setdefault(topics[message.channel_id], []).append(message.log_time)
+    # The nodes stamp /diagnostics with the wall clock (epoch: ~1.8e18 ns); the recorder logs
+    # it at the simulated time of receipt, so every log time lies in the run (2 s, from 0).
+    assert len(log_times['/diagnostics']) >= 6   # six nodes, at least one second of run
+    end_ns = max(log_times['/clock'])
+    for topic, times in log_times.items():
+        assert 0 <= min(times) and max(times) <= end_ns + 10**9, topic
+    info = yaml.safe_load((run_dir / 'bag' / 'metadata.yaml').read_text())
+    duration_ns = info['rosbag2_bagfile_information']['duration']['nanoseconds']
+    assert duration_ns <= (DURATION_S + 1.0) * 1e9
+
+
 def test_the_same_seed_gives_bit_identical_payloads(two_runs) -> None:
     first, second, _ = two_runs
     a, b = payloads(first / 'bag'), payloads(second / 'bag')

@@ -323,7 +323,18 @@ def measure_graph(environment: Mapping[str, str], duration_s: float, *, single_p
         'cpu_ms_per_step': {name: share / steps_per_s * 1e3 for name, share in shares.items()},
         'peak_rss_mb': {name: kib / 1024 for name, kib in monitor.peak_rss_kib.items()},
         'lockstep_timeouts': lockstep_timeouts(run_dir / 'logs'),
+        'lockstep_timeouts_at_s': lockstep_timeout_stamps(run_dir / 'logs'),
     }
+
+
+def lockstep_timeout_stamps(logs: Path) -> list[float]:
+    """Simulated times (s) of the lockstep timeouts the plant logged (throttled to one a second
+    of wall time, so a long stall shows once)."""
+    stamps: list[float] = []
+    for log in logs.glob('*.log'):
+        stamps += [float(found) for found in
+                   re.findall(r'lockstep timeout at (\d+(?:\.\d+)?) s', log.read_text())]
+    return sorted(stamps)
 
 
 def lockstep_timeouts(logs: Path) -> int:

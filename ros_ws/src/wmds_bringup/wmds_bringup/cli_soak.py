@@ -42,6 +42,12 @@ def _run(args: argparse.Namespace) -> int:
     print(f'{report["simulated_s"]:.0f} s simulated in {report["stepping_wall_s"]:.0f} s '
           f'({report["real_time_factor"]:.2f}x real time), {report["lockstep_timeouts"]} '
           f'lockstep timeouts, {report["dropped_messages"]} messages lost')
+    if report['lockstep_timeouts_at_s']:
+        print('  lockstep timeouts at ' + ', '.join(
+            f'{stamp:.3f} s' for stamp in report['lockstep_timeouts_at_s']) + ' of simulated time')
+    for direction in ('recorder_lost', 'evaluator_lost'):
+        for topic, count in sorted(report[direction].items()):
+            print(f'  {direction.replace("_", " ")}: {count} of {topic}')
     for name, entry in sorted(report['memory'].items()):
         print(f'  {name:<20} {entry["settled_mb"]:8.1f} MB -> {entry["final_mb"]:8.1f} MB '
               f'({100 * entry["growth"]:+.1f} %)')

@@ -24,7 +24,10 @@ record (≈ 70 + 10 bytes per channel) and decodes them only when the summary is
 is byte-for-byte the same (tested).
 
 Log times are the messages' header stamps (simulated time), not receive times, so two runs of the
-same configuration give the same bag contents.
+same configuration give the same bag contents. The one exception is set by the recorder node: in a
+lockstep run ``/diagnostics`` is stamped by the nodes' wall clock (health must advance when the
+simulation stalls), so it is logged at the simulated time of its receipt instead — what rosbag2
+does with ``use_sim_time`` — and the bag keeps one time axis.
 """
 
 from __future__ import annotations
@@ -227,10 +230,15 @@ class BagRecorder:
         self._counts[channel_id] = 0
         return channel_id
 
-    def write(self, channel_id: int, data: bytes, *, receive_ns: int) -> None:
-        """Write one serialized message; its log time is its stamp (``receive_ns`` if none)."""
-        stamp = stamp_from_cdr(data)
-        log_ns = stamp if stamp is not None else receive_ns
+    def write(self, channel_id: int, data: bytes, *, receive_ns: int,
+              log_ns: int | None = None) -> None:
+        """Write one serialized message.
+
+        Its log time is ``log_ns`` if given, else its header stamp, else ``receive_ns``.
+        """
+        if log_ns is None:
+            stamp = stamp_from_cdr(data)
+            log_ns = stamp if stamp is not None else receive_ns
         self._counts[channel_id] += 1
         self._writer.add_message(channel_id, log_time=log_ns, data=bytes(data),
                                  publish_time=log_ns, sequence=self._counts[channel_id])
@@ -374,7 +382,7 @@ def recover_bag(bag: Path, destination: Path) -> RecoveredBag:
     for message in result.messages:
         if message.channel_id in new_ids:
             recorder.write(new_ids[message.channel_id], message.data,
-                           receive_ns=message.log_time)
+                           receive_ns=message.log_time, log_ns=message.log_time)
     summary = recorder.close()
     lost = len(result.messages) != summary.message_count or any(
         item.kind != 'truncated' for item in result.damage)

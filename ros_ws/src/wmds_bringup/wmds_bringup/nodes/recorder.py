@@ -3,11 +3,15 @@
 The bag goes to ``<run.directory>/bag``. Subscriptions are raw (no deserialisation), so the
 recorder's cost per message is one copy and one append. On shutdown it closes the bag (summary,
 ``metadata.yaml``) and writes ``<run.directory>/recorded.json`` with the count per topic.
+
+Log times (``wmds_bringup.recording``): the header stamps. In lockstep the wall-stamped health
+topic (``/diagnostics``) is logged at the latest ``/clock`` received, so the bag has one time axis.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import sys
 from pathlib import Path
@@ -22,11 +26,14 @@ from wmds_sim.ros_adapter.parameters import declare_config
 from wmds_sim.ros_adapter.publishers import subscribe
 from wmds_sim.ros_adapter.runner import main_for
 
-from wmds_bringup.recording import BagRecorder
+from wmds_bringup.recording import BagRecorder, stamp_from_cdr
 
 
 # The recorder must never be the one that drops: a queue of several seconds at 1 kHz.
 RECORDER_QUEUE_DEPTH = 10_000
+# Stamped by the nodes' wall clock, also in lockstep: health must advance when the simulation
+# stalls. In lockstep they are logged at the simulated time of receipt (the latest /clock).
+WALL_CLOCK_TOPICS = frozenset({'/diagnostics'})
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -61,14 +68,21 @@ class RecorderNode(Node):
                                manifest=manifest, chunk_size=self.config.chunk_size_bytes,
                                flush_period_s=self.config.flush_period_s)
         self._written = 0
+        self._simulated_ns = 0   # the latest /clock: the simulated time of receipt (lockstep)
+        lockstep = self.run.time_mode == 'lockstep'
         self._recording_subscriptions = []
         for topic in topics:
             spec = contract.topic(topic)
-            channel = self.bag.add_topic(self.resolve_topic_name(topic), spec.type,
-                                         contract.qos[spec.qos])
+            name = self.resolve_topic_name(topic)
+            channel = self.bag.add_topic(name, spec.type, contract.qos[spec.qos])
+            write = self._write
+            if lockstep and name == '/clock':
+                write = self._write_clock
+            elif lockstep and name in WALL_CLOCK_TOPICS:
+                write = self._write_at_simulated_time
             self._recording_subscriptions.append(subscribe(
-                self, topic, lambda data, channel=channel: self._write(channel, data),
-                contract=contract, raw=True, depth=RECORDER_QUEUE_DEPTH, drain=True))
+                self, topic, functools.partial(write, channel), contract=contract, raw=True,
+                depth=RECORDER_QUEUE_DEPTH, drain=True))
         # Steady time: the flush bounds wall-clock loss on SIGKILL, whatever simulated time does.
         self.create_timer(self.config.flush_period_s, self.bag.flush_if_due,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -84,6 +98,16 @@ class RecorderNode(Node):
     def _write(self, channel: int, data: bytes) -> None:
         self._written += 1
         self.bag.write(channel, data, receive_ns=self.get_clock().now().nanoseconds)
+
+    def _write_clock(self, channel: int, data: bytes) -> None:
+        stamp = stamp_from_cdr(data)   # rosgraph_msgs/Clock starts with its time, like a header
+        if stamp is not None:
+            self._simulated_ns = max(self._simulated_ns, stamp)
+        self._write(channel, data)
+
+    def _write_at_simulated_time(self, channel: int, data: bytes) -> None:
+        self._written += 1
+        self.bag.write(channel, data, receive_ns=self._simulated_ns, log_ns=self._simulated_ns)
 
     def close(self) -> None:
         summary = self.bag.close()

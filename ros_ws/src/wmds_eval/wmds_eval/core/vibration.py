@@ -115,9 +115,10 @@ class EvaluationConfig:
                                          doc='TVV quantiles reported over the run',
                                          source='dissertation §3.1.2, §8.8.4.2')
     quantile_resolution: float = param(
-        1e-3, gt=0.0, le=0.5,
+        1e-3, ge=1e-5, le=0.5,
         doc='relative bin width of the whole-run quantiles (TVV, Weber): counted in fixed '
-            'memory, error at most half of it (minimum and maximum exact)',
+            'memory (0.39 MB per quantity at 1e-3, 39 MB at the finest 1e-5), error at most '
+            'half of it (minimum and maximum exact)',
         source='docs/evaluation.md#whole-run-quantiles')
     publish_rate_hz: float = param(10.0, unit='Hz', gt=0.0,
                                    doc='rate of the evaluator node output',
