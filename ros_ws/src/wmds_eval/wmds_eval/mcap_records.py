@@ -49,7 +49,7 @@ class Message(NamedTuple):
 
 
 class Damage(NamedTuple):
-    """One problem of the file: where, what (``'<kind>: ...'``) and its kind.
+    """One problem of the file: where (byte offset), what (a message naming it) and its kind.
 
     Kinds: ``format`` (not an MCAP file), ``truncated`` (the data ends early: what a crash or a
     cut copy leaves, nothing that was written is lost), ``corrupt`` (a damaged chunk or record:
