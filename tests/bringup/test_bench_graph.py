@@ -11,8 +11,7 @@ from wmds_bringup.bench_graph import (
     ProcessSample,
     delivery,
     parse_cpu_ticks,
-    parse_peak_rss_kib,
-    parse_resident_kib,
+    parse_status_kib,
     speed_figures,
     stepping_cpu_shares,
 )
@@ -29,18 +28,18 @@ STAT = ('4242 (py (node) x) S 1 4242 4242 0 -1 4194304 9999 0 0 0 1234 56 0 0 20
 
 
 def test_the_peak_resident_set_is_read_from_vmhwm() -> None:
-    assert parse_peak_rss_kib(STATUS) == 150684
+    assert parse_status_kib(STATUS, 'VmHWM') == 150684
 
 
 def test_a_status_without_vmhwm_is_an_error_naming_the_field() -> None:
     with pytest.raises(BenchError, match='no VmHWM line'):
-        parse_peak_rss_kib('Name:\tzombie\nState:\tZ (zombie)\n')
+        parse_status_kib('Name:\tzombie\nState:\tZ (zombie)\n', 'VmHWM')
 
 
 def test_the_resident_set_now_is_read_beside_the_peak() -> None:
-    assert parse_resident_kib(STATUS) == 149000
+    assert parse_status_kib(STATUS, 'VmRSS') == 149000
     with pytest.raises(BenchError, match='no VmRSS line'):
-        parse_resident_kib('Name:\tzombie\nState:\tZ (zombie)\n')
+        parse_status_kib('Name:\tzombie\nState:\tZ (zombie)\n', 'VmRSS')
 
 
 def test_cpu_ticks_are_user_plus_system_time_even_if_the_name_has_spaces() -> None:

@@ -41,8 +41,8 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 __all__ = ['BenchError', 'ClockWatch', 'ProcessMonitor', 'ProcessSample', 'bench_graph',
-           'delivery', 'isolated_ros_environment', 'lockstep_timeouts', 'measure_ceiling',
-           'measure_graph', 'parse_cpu_ticks', 'parse_peak_rss_kib', 'parse_resident_kib',
+           'delivery', 'isolated_ros_environment', 'lockstep_timeout_stamps', 'lockstep_timeouts',
+           'measure_ceiling', 'measure_graph', 'parse_cpu_ticks', 'parse_status_kib',
            'speed_figures', 'stepping_cpu_shares']
 
 CEILING_WARMUP_S = 1.0
@@ -58,21 +58,13 @@ class BenchError(RuntimeError):
 
 # -- pure helpers (unit-tested) ----------------------------------------------------------------
 
-def parse_peak_rss_kib(status_text: str) -> int:
-    """``VmHWM`` (peak resident set, KiB) from the text of ``/proc/<pid>/status``."""
+def parse_status_kib(status_text: str, field: str) -> int:
+    """A memory field in KiB (``VmHWM``: peak resident set, ``VmRSS``: resident set now) from the
+    text of ``/proc/<pid>/status``."""
     for line in status_text.splitlines():
-        if line.startswith('VmHWM:'):
+        if line.startswith(f'{field}:'):
             return int(line.split()[1])
-    msg = 'no VmHWM line in /proc/<pid>/status (not a Linux process status?)'
-    raise BenchError(msg)
-
-
-def parse_resident_kib(status_text: str) -> int:
-    """``VmRSS`` (resident set now, KiB) from the text of ``/proc/<pid>/status``."""
-    for line in status_text.splitlines():
-        if line.startswith('VmRSS:'):
-            return int(line.split()[1])
-    msg = 'no VmRSS line in /proc/<pid>/status (not a Linux process status?)'
+    msg = f'no {field} line in /proc/<pid>/status (not a Linux process status?)'
     raise BenchError(msg)
 
 
@@ -264,9 +256,9 @@ class ProcessMonitor:
             if 'VmHWM:' not in status:
                 continue
             self.peak_rss_kib[name] = max(self.peak_rss_kib.get(name, 0),
-                                          parse_peak_rss_kib(status))
+                                          parse_status_kib(status, 'VmHWM'))
             cpu[name] = parse_cpu_ticks(stat) * self._tick_s
-            rss[name] = parse_resident_kib(status)
+            rss[name] = parse_status_kib(status, 'VmRSS')
         self.samples.append(ProcessSample(now, cpu, rss))
 
 
