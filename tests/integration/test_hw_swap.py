@@ -15,6 +15,7 @@ import yaml
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 pytest.importorskip('rclpy')
 
+from wmds_bringup.launcher import load_nodeset  # noqa: E402
 from wmds_bringup.recording import bag_info  # noqa: E402
 
 FIXTURES = Path(__file__).resolve().parents[1] / 'fixtures'
@@ -41,6 +42,14 @@ def test_the_hw_graph_commands_the_drivers_and_the_drivers_pass_the_contract(
                               '--out', str(tmp_path / 'run')], env=environment(),
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
+        # Six node processes start at once on a small machine: the window of check-driver and
+        # the counts below must begin once every node has subscribed, not when it was spawned.
+        nodes = load_nodeset('hw').nodes
+        ready = tmp_path / 'run' / 'ready'
+        deadline = time.monotonic() + 60.0
+        while (not all((ready / node.name).exists() for node in nodes)
+               and graph.poll() is None and time.monotonic() < deadline):
+            time.sleep(0.1)
         check = subprocess.run([sys.executable, '-m', 'wmds_bringup.cli', 'check-driver',
                                 '--live', '--duration', '6'], env=environment(),
                                capture_output=True, text=True, timeout=120, check=False)

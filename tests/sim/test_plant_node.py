@@ -30,6 +30,7 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from wmds_sim.ros_adapter.contract import qos_profile  # noqa: E402
 from wmds_sim.ros_adapter.publishers import message_type, subscribe  # noqa: E402
+from wmds_sim.ros_adapter.runner import write_ready_marker  # noqa: E402
 
 MS = 1_000_000
 PROFILE = os.environ.get('WMDS_PROFILE', '').split() if os.environ.get('WMDS_PROFILE') else []
@@ -457,6 +458,69 @@ def test_realtime_mode_steps_with_wall_time_without_waiting_for_commands(tmp_pat
     # Paced by the steady clock: 0.5 s of simulated time cannot take less wall time (the 20 ms
     # margin covers the first sample arriving late at the test process).
     assert elapsed >= 0.48
+
+
+def declare_endpoints(run_dir: Path, node, name: str | None = None) -> None:
+    """The ready marker a launched node writes, for a node of the test process."""
+    write_ready_marker(run_dir, name or node.get_name(),
+                       subscriptions=[item.topic_name for item in node.subscriptions],
+                       publishers=[item.topic_name for item in node.publishers])
+
+
+def test_the_plant_starts_only_once_every_declared_reader_is_matched(tmp_path: Path) -> None:
+    """A reader that discovery matches late must still get the run from t_0.
+
+    The late reader declares its subscription in a ready marker and subscribes 2 s later, as a
+    node does whose endpoints a loaded machine discovers late. 0.5 s of samples are more than
+    the 200 of the transient-local history, so a plant that started without it would have cost
+    it the first 300 samples.
+    """
+    run_dir = tmp_path / 'run'
+    controller = FakeController(namespace='/late')
+    declare_endpoints(run_dir, controller.node)
+    write_ready_marker(run_dir, 'late_reader', subscriptions=['/late/imu/subject'], publishers=[])
+    controller.answering = True
+    process = start_plant(write_params(run_dir, **{'run.duration_s': 0.5}), '/late')
+    late_stamps: list[int] = []
+    try:
+        controller.spin_for(2.0)
+        early = list(controller.stamps.get('imu/subject', []))
+        late = rclpy.create_node('late_reader', namespace='/late', context=controller.context)
+        subscribe(late, 'imu/subject', lambda message: late_stamps.append(
+            _stamp_ns(message.header)))
+        controller.executor.add_node(late)
+        assert controller.spin_until(lambda: process.poll() is not None, 60.0), stop(process)
+        controller.spin_for(0.2)
+        output = stop(process)
+    finally:
+        controller.close()
+    assert process.returncode == 0, output
+    assert early == [], 'the plant started before the declared reader was matched'
+    assert late_stamps == [k * MS for k in range(501)]
+    assert controller.stamps['imu/subject'] == [k * MS for k in range(501)]
+
+
+def test_a_declared_reader_that_never_comes_delays_the_start_by_the_timeout_and_is_named(
+        tmp_path: Path) -> None:
+    run_dir = tmp_path / 'run'
+    controller = FakeController(namespace='/absent')
+    declare_endpoints(run_dir, controller.node)
+    write_ready_marker(run_dir, 'absent_reader', subscriptions=['/absent/imu/subject'],
+                       publishers=[])
+    (run_dir / 'ready' / 'broken').write_text('not json', encoding='utf-8')
+    controller.answering = True
+    process = start_plant(write_params(run_dir, **{'run.duration_s': 0.05,
+                                                   'plant.start_timeout_s': 1.0}), '/absent')
+    try:
+        assert controller.spin_until(lambda: process.poll() is not None, 60.0), stop(process)
+        output = stop(process)
+    finally:
+        controller.close()
+    assert process.returncode == 0, output
+    assert 'ready markers not readable, their endpoints not waited for: broken' in output
+    # The fake controller reads imu/subject twice (messages and raw bytes), the marker adds one.
+    assert 'endpoints still unmatched: /absent/imu/subject 2 of 3 readers' in output
+    assert controller.stamps['imu/subject'] == [k * MS for k in range(51)]
 
 
 def test_an_invalid_configuration_exits_with_status_2_naming_the_key(tmp_path: Path) -> None:

@@ -7,9 +7,11 @@ docs/hexapod-and-platform.md#plant-node):
   nanoseconds, never accumulated floats): ``imu/subject``, ``imu/base`` and ``hexapod/state``
   every step; ``wheels/states``, ``odom`` and ``/clock`` on the 10 ms grid; ``run_info`` once
   (latched) when the run starts; ``/diagnostics`` at 1 Hz.
-- **Start.** The node waits (at most ``plant.start_timeout_s``) until every command topic has
-  a publisher and ``imu/subject`` and ``odom`` have a subscriber, then 0.25 s more for the
-  remaining endpoint matches, so the first samples are not lost to discovery; then it publishes
+- **Start.** The node waits (at most ``plant.start_timeout_s``) until discovery has matched
+  every endpoint the other nodes of the run declared in their ready markers (readers of each
+  published topic, writers of each command topic), so the first samples are not lost to
+  discovery; without markers, until every command topic has a publisher and ``imu/subject``
+  and ``odom`` have a subscriber and then no reader count changes for 0.5 s. Then it publishes
   ``run_info`` and the state at t_0.
 - **Lockstep** (``run.time_mode: lockstep``). The step from ``t_k`` to ``t_(k+1)`` uses the
   inputs the data-flow rule assigns to ``t_k``: ``hexapod/setpoint`` stamped
@@ -78,7 +80,7 @@ from wmds_sim.ros_adapter.diagnostics import DiagnosticsPublisher
 from wmds_sim.ros_adapter.messages import stamp_ns as message_stamp_ns
 from wmds_sim.ros_adapter.parameters import declare_config
 from wmds_sim.ros_adapter.publishers import ContractPublishers, message_type, subscribe
-from wmds_sim.ros_adapter.runner import main_for
+from wmds_sim.ros_adapter.runner import ExpectedEndpoints, expected_endpoints, main_for
 
 __all__ = ['NODE_CLASS', 'PlantNode', 'main']
 
@@ -202,6 +204,7 @@ class PlantNode(Node):
         self._start_wall_ns = 0
         self._discovered_wall_ns: int | None = None
         self._discovered_counts: tuple[int, ...] = ()
+        self._expected: ExpectedEndpoints | None = None
         self._rate_mark = (time.monotonic_ns(), 0)
         self._steps_per_s = 0.0
         self._saturation_reported = np.zeros_like(self.plant.hexapod.saturation_counts)
@@ -428,11 +431,43 @@ class PlantNode(Node):
         if self.lockstep:
             self._advance()
 
-    def _discovered(self) -> bool:
-        publishers_ok = (self._setpoint_subscription.get_publisher_count() > 0
-                         and self._motion_subscription.get_publisher_count() > 0)
-        return publishers_ok and all(publisher.get_subscription_count() > 0
-                                     for publisher in self._trigger_publishers)
+    def _unmatched_endpoints(self, now_ns: int) -> list[str]:
+        """What discovery has not matched yet (empty: the first samples reach every reader).
+
+        In a launched run the other nodes' ready markers say how many readers each published
+        topic and how many writers each command topic will have; the plant waits for exactly
+        those. Without markers (a plant started on its own) it waits for the lockstep partners
+        and then until no reader count has changed for ``DISCOVERY_SETTLE_S``.
+        """
+        if self._expected is None and self.run.directory:
+            self._expected = expected_endpoints(self.run.directory, exclude=self.get_name())
+            if self._expected is not None and self._expected.unreadable:
+                self.get_logger().warning(
+                    f'ready markers not readable, their endpoints not waited for: '
+                    f'{", ".join(self._expected.unreadable)}')
+        subscriptions = (self._setpoint_subscription, self._motion_subscription)
+        if self._expected is not None:
+            unmatched = [f'{p.topic_name} {p.get_subscription_count()} of {wanted} readers'
+                         for p in self.publishers
+                         if p.get_subscription_count()
+                         < (wanted := self._expected.subscriptions[p.topic_name])]
+            unmatched += [f'{s.topic_name} {s.get_publisher_count()} of {wanted} writers'
+                          for s in subscriptions
+                          if s.get_publisher_count()
+                          < (wanted := max(1, self._expected.publishers[s.topic_name]))]
+            return unmatched
+        unmatched = [f'{s.topic_name} no writer' for s in subscriptions
+                     if s.get_publisher_count() == 0]
+        unmatched += [f'{p.topic_name} no reader' for p in self._trigger_publishers
+                      if p.get_subscription_count() == 0]
+        if unmatched:
+            return unmatched
+        counts = tuple(publisher.get_subscription_count() for publisher in self.publishers)
+        if self._discovered_wall_ns is None or counts != self._discovered_counts:
+            self._discovered_wall_ns, self._discovered_counts = now_ns, counts
+        if now_ns - self._discovered_wall_ns < DISCOVERY_SETTLE_S * 1e9:
+            return ['reader counts still changing']
+        return []
 
     def _ready(self, step_ns: int) -> bool:
         """Every input's sample for the step is there, or can never come (a newer one is)."""
@@ -487,21 +522,13 @@ class PlantNode(Node):
     def _on_watchdog(self) -> None:
         now = time.monotonic_ns()
         if not self._started:
-            waited = now - self._created_wall_ns
-            if self._discovered():
-                # Other readers (recorder, evaluator) are matched independently of the lockstep
-                # partners: start once no subscriber count has changed for the settle time, so
-                # that none of them misses the first samples.
-                counts = tuple(publisher.get_subscription_count()
-                               for publisher in self.publishers)
-                if self._discovered_wall_ns is None or counts != self._discovered_counts:
-                    self._discovered_wall_ns, self._discovered_counts = now, counts
-                if now - self._discovered_wall_ns >= DISCOVERY_SETTLE_S * 1e9:
-                    self._start()
-            elif waited > self.config.start_timeout_s * 1e9:
+            unmatched = self._unmatched_endpoints(now)
+            if not unmatched:
+                self._start()
+            elif now - self._created_wall_ns > self.config.start_timeout_s * 1e9:
                 self.get_logger().warning(
-                    f'starting after {waited / 1e9:.1f} s without every command publisher and '
-                    'subscribers of imu/subject and odom')
+                    f'starting after {(now - self._created_wall_ns) / 1e9:.1f} s with '
+                    f'endpoints still unmatched: {"; ".join(unmatched)}')
                 self._start()
             return
         if self.run_complete or not self.lockstep:

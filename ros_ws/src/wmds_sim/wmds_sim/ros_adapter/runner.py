@@ -9,10 +9,13 @@ for example the recorder closes its bag.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import os
 import signal
 import sys
 import time
+from collections import Counter
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -23,7 +26,8 @@ from rclpy.node import Node
 
 from wmds_sim.core.schema import ConfigError
 
-__all__ = ['StopRequest', 'main_for', 'mark_ready', 'spin_nodes']
+__all__ = ['ExpectedEndpoints', 'StopRequest', 'expected_endpoints', 'main_for', 'mark_ready',
+           'spin_nodes', 'write_ready_marker']
 
 
 class StopRequest:
@@ -47,14 +51,67 @@ def mark_ready(node: Node) -> None:
     """Tell the launcher that ``node`` is constructed: ``<run.directory>/ready/<node name>``.
 
     The launcher starts the time master (``start_last``) only once every other node of a run
-    has subscribed, so that no lockstep sample is published before its readers exist.
+    has subscribed, so that no lockstep sample is published before its readers exist. The
+    marker lists the node's endpoints (JSON: ``subscriptions`` and ``publishers``, one resolved
+    topic name per endpoint): the time master waits until DDS discovery has matched every one
+    of them (:func:`expected_endpoints`), however long discovery takes on a loaded machine.
     """
     run = getattr(node, 'run', None)
     directory = getattr(run, 'directory', '')
     if directory:
-        ready = Path(directory) / 'ready'
-        ready.mkdir(parents=True, exist_ok=True)
-        (ready / node.get_name()).touch()
+        write_ready_marker(directory, node.get_name(),
+                           subscriptions=[item.topic_name for item in node.subscriptions],
+                           publishers=[item.topic_name for item in node.publishers])
+
+
+def write_ready_marker(directory: str | Path, name: str, *, subscriptions: Sequence[str],
+                       publishers: Sequence[str]) -> Path:
+    """``<directory>/ready/<name>``: the endpoints (resolved topic names) of a ready node."""
+    ready = Path(directory) / 'ready'
+    ready.mkdir(parents=True, exist_ok=True)
+    endpoints = {'subscriptions': sorted(subscriptions), 'publishers': sorted(publishers)}
+    # Written whole, then renamed: the launcher polls for the name, the plant reads it.
+    partial = ready / f'.{name}.partial'
+    partial.write_text(json.dumps(endpoints), encoding='utf-8')
+    os.replace(partial, ready / name)
+    return ready / name
+
+
+@dataclasses.dataclass(frozen=True)
+class ExpectedEndpoints:
+    """What the other nodes of a run declared in their ready markers, counted per topic."""
+
+    subscriptions: Counter[str]
+    publishers: Counter[str]
+    nodes: tuple[str, ...]
+    unreadable: tuple[str, ...]
+
+
+def expected_endpoints(directory: str | Path, *, exclude: str) -> ExpectedEndpoints | None:
+    """The endpoints of every node with a ready marker in ``directory`` except ``exclude``.
+
+    None when there is no marker at all (a node started outside a launched run). A marker that
+    is not the JSON :func:`mark_ready` writes is named in ``unreadable`` and counts as no
+    endpoint.
+    """
+    ready = Path(directory) / 'ready'
+    markers = sorted(path for path in ready.glob('*')
+                     if path.is_file() and not path.name.startswith('.')
+                     and path.name != exclude) if ready.is_dir() else []
+    if not markers:
+        return None
+    subscriptions: Counter[str] = Counter()
+    publishers: Counter[str] = Counter()
+    unreadable = []
+    for marker in markers:
+        try:
+            endpoints = json.loads(marker.read_text(encoding='utf-8'))
+            subscriptions.update(str(topic) for topic in endpoints['subscriptions'])
+            publishers.update(str(topic) for topic in endpoints['publishers'])
+        except (OSError, ValueError, KeyError, TypeError):
+            unreadable.append(marker.name)
+    return ExpectedEndpoints(subscriptions, publishers, tuple(m.name for m in markers),
+                             tuple(unreadable))
 
 
 DRAIN_QUIET_S = 0.3
