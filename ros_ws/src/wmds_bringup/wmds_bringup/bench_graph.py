@@ -147,12 +147,15 @@ def delivery(counts: Mapping[str, Mapping[str, int]],
 
 @contextlib.contextmanager
 def isolated_ros_environment() -> Iterator[dict[str, str]]:
-    """A free ROS domain (reserved until the benchmark ends) and localhost-only discovery."""
+    """A free ROS domain (reserved until the benchmark ends), localhost-only discovery and the
+    node processes' transport settings (the ping-pong ceiling runs on the graph's)."""
     import domain_coordinator
 
+    from wmds_bringup.launcher import node_environment
+
     with domain_coordinator.domain_id() as domain:
-        environment = dict(os.environ, ROS_DOMAIN_ID=str(domain),
-                           ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+        environment = node_environment(dict(os.environ, ROS_DOMAIN_ID=str(domain),
+                                            ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'))
         environment.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
         yield environment
 

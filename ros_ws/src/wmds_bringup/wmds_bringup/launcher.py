@@ -43,17 +43,22 @@ from wmds_sim.core.resources import package_path
 from wmds_sim.core.schema import ConfigError, load_yaml
 
 __all__ = [
+    'DDS_PROFILES_ENV',
     'FAILED_NODE_EXIT_BASE',
     'LaunchResult',
     'NodeSet',
     'NodeSpec',
     'launch',
+    'dds_profiles_path',
     'load_nodeset',
+    'node_environment',
     'node_parameters',
     'nodeset_path',
 ]
 
 FAILED_NODE_EXIT_BASE = 10
+#: Fast DDS 2.x reads its default profiles from the file this variable names.
+DDS_PROFILES_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 #: Wall time the survivors of a dead ``end_with`` node keep running before the shutdown: enough
 #: for two 1-Hz diagnostics reports after the 1 s input staleness of the nodes and for the
 #: hexapod controller's lockstep ramp to neutral (it starts 2 x plant.lockstep_timeout_s after
@@ -227,6 +232,20 @@ def _death_cause(status: int) -> str:
     return signal.Signals(-status).name if status < 0 else f'exit status {status}'
 
 
+def node_environment(base: Mapping[str, str]) -> dict[str, str]:
+    """The environment of node processes: ``base`` plus unbuffered output and wmds's Fast DDS
+    profile (:data:`DDS_PROFILES_ENV`), unless ``base`` already names a profile file."""
+    environment = dict(base)
+    environment['PYTHONUNBUFFERED'] = '1'
+    environment.setdefault(DDS_PROFILES_ENV, str(dds_profiles_path()))
+    return environment
+
+
+def dds_profiles_path() -> Path:
+    """The shipped Fast DDS profile: a 20 ms heartbeat for reliable writers (see the file)."""
+    return package_path('wmds_bringup', 'config', 'fastdds_profiles.xml')
+
+
 def _start(name: str, command: list[str], processes: dict[str, subprocess.Popen[bytes]],
            log_files: dict[str, Any], logs: Path, environment: Mapping[str, str],
            report: Callable[[str], None]) -> None:
@@ -265,8 +284,7 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
     report = on_event or (lambda line: print(line, file=sys.stderr, flush=True))
     logs = run_dir / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
-    environment = dict(os.environ if env is None else env)
-    environment['PYTHONUNBUFFERED'] = '1'
+    environment = node_environment(os.environ if env is None else env)
     if single_process:
         units = {'composed': _compose_command(nodeset, params_files)}
     else:

@@ -1,0 +1,82 @@
+"""The launcher's Fast DDS profile repairs a sample the transport dropped within milliseconds.
+
+A reader whose process is not scheduled (here: SIGSTOP, on a saturated machine: a starved
+receive thread) overflows its transport queue, and the samples that did not fit are dropped
+below the reliability protocol. The writer learns of it only from the reader's answer to a
+heartbeat; it sends one with every sample, so while samples flow the loss is repaired at once.
+A lockstep partner sends nothing more until it gets an answer, so only the periodic heartbeat
+helps: Fast DDS's default is 3 s (longer than the plant's 1 s lockstep timeout), wmds's profile
+(ros_ws/src/wmds_bringup/config/fastdds_profiles.xml) sets 20 ms.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytest.importorskip('rclpy')
+
+from support.processes import FIXTURES  # noqa: E402
+from wmds_bringup.launcher import DDS_PROFILES_ENV, node_environment  # noqa: E402
+
+SAMPLES = 3000
+STALL_S = 1.5
+CONTROL_ATTEMPTS = 4
+
+
+def repair_delay_s(environment: dict[str, str]) -> float:
+    """Seconds from the writer's last sample until the stalled reader has every sample."""
+    command = [sys.executable, str(FIXTURES / 'burst_link.py')]
+    reader = subprocess.Popen([*command, 'read', str(SAMPLES)], stdout=subprocess.PIPE,
+                              text=True, env=environment)
+    writer = subprocess.Popen([*command, 'write', str(SAMPLES)], stdout=subprocess.PIPE,
+                              text=True, env=environment)
+    try:
+        assert reader.stdout.readline().startswith('FIRST')
+        time.sleep(0.3)
+        # 1.5 s at 1 kHz is three times the 512 descriptors of a shared-memory port.
+        os.kill(reader.pid, signal.SIGSTOP)
+        time.sleep(STALL_S)
+        os.kill(reader.pid, signal.SIGCONT)
+        end = float(writer.stdout.readline().split()[1])
+        output, _ = reader.communicate(timeout=60)
+    finally:
+        for process in (reader, writer):
+            if process.poll() is None:
+                os.kill(process.pid, signal.SIGCONT)
+                process.kill()
+            process.wait(timeout=30)
+    done = [float(line.split()[1]) for line in output.splitlines() if line.startswith('ALL')]
+    assert done, f'the reader never got every sample: {output.strip()}'
+    return done[0] - end
+
+
+def test_the_profile_repairs_a_dropped_sample_of_a_silent_writer_within_its_heartbeat(
+        tmp_path: Path) -> None:
+    environment = node_environment(os.environ)
+    assert environment[DDS_PROFILES_ENV].endswith('fastdds_profiles.xml')
+    # The control: with a 10 s heartbeat the loss waits for the writer's first periodic
+    # heartbeat, 10 s after its creation, about 6 s after its end. Whether the port overflows
+    # depends on scheduling (measured: in 5 of 6 runs with Fast DDS's 3 s default), so the
+    # control tries until it sees it; that the scenario loses samples at all is what it proves.
+    slow = tmp_path / 'slow_heartbeat.xml'
+    slow.write_text(Path(environment[DDS_PROFILES_ENV]).read_text(encoding='utf-8').replace(
+        '<sec>0</sec>\n        <nanosec>20000000</nanosec>',
+        '<sec>10</sec>\n        <nanosec>0</nanosec>'), encoding='utf-8')
+    assert '<sec>10</sec>' in slow.read_text(encoding='utf-8')
+    slow_environment = dict(environment, **{DDS_PROFILES_ENV: str(slow)})
+    control = []
+    while len(control) < CONTROL_ATTEMPTS and not any(delay > 2.0 for delay in control):
+        control.append(repair_delay_s(slow_environment))
+    assert max(control) > 2.0, f'no sample was lost in {len(control)} runs: {control}'
+    # wmds's 20 ms heartbeat + 5 ms response delays; the rest is the reader catching up on a
+    # loaded machine. Measured: 0.0 s (the last samples arrive before the writer's end stamp).
+    delays = [repair_delay_s(environment) for _ in range(2)]
+    assert max(delays) < 0.5, delays
