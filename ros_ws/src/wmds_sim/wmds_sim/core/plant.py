@@ -105,8 +105,9 @@ class PlantConfig:
         source='docs/node-graph.md; docs/hexapod-and-platform.md#plant-node')
     start_timeout_s: float = param(
         10.0, unit='s', ge=0.0,
-        doc='wall time the plant node waits at start for its command publishers and an '
-            'imu/subject subscriber before it starts anyway (lockstep mode)',
+        doc='wall time the plant node waits at start for discovery to match every endpoint '
+            'the other nodes of the run declared in their ready markers before it starts '
+            'anyway, naming the unmatched ones',
         source='docs/hexapod-and-platform.md#plant-node')
     vertical: VerticalModelConfig = param(
         VerticalModelConfig, doc='vertical vibration model', source='docs/vehicle-model.md')
