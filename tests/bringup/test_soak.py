@@ -7,7 +7,7 @@ import argparse
 import pytest
 
 from wmds_bringup import cli_soak
-from wmds_bringup.bench_graph import BenchError, lockstep_timeout_stamps, lockstep_timeouts
+from wmds_bringup.bench_graph import BenchError, lockstep_timeout_events, lockstep_timeouts
 from wmds_bringup.soak import GROWTH_LIMIT, memory_growth, soak
 
 
@@ -31,13 +31,16 @@ def test_memory_growth_needs_samples_inside_the_stepping_phase_and_a_valid_share
         memory_growth([], start_s=0.0, end_s=1.0, settle_share=1.0)
 
 
-def test_lockstep_timeouts_are_read_with_their_simulated_time(tmp_path):
+def test_lockstep_timeouts_are_read_with_their_simulated_time_and_held_inputs(tmp_path):
     (tmp_path / 'plant.log').write_text(
         '[WARN] [1.0] [plant]: lockstep timeout at 1220.457 s: holding the last hexapod/setpoint\n'
-        '[WARN] [9.0] [plant]: lockstep timeout at 12.000 s: holding the last wheels/command\n'
+        '[WARN] [9.0] [plant]: lockstep timeout at 12.000 s: holding the last '
+        'hexapod/setpoint, wheels/command\n'
         '[INFO] [9.5] [plant]: run complete at 1500.000 s simulated time (1500000 steps, 2 lockstep timeouts)\n')
     (tmp_path / 'recorder.log').write_text('')
-    assert lockstep_timeout_stamps(tmp_path) == [12.0, 1220.457]
+    assert lockstep_timeout_events(tmp_path) == [
+        {'at_s': 12.0, 'holding': ['hexapod/setpoint', 'wheels/command']},
+        {'at_s': 1220.457, 'holding': ['hexapod/setpoint']}]
     assert lockstep_timeouts(tmp_path) == 2
 
 
@@ -57,7 +60,7 @@ def test_a_short_soak_reports_memory_timeouts_and_losses_of_every_node():
     assert {'plant', 'hexapod_controller', 'recorder', 'evaluator'} <= set(report['memory'])
     assert all(entry['final_mb'] > 10.0 for entry in report['memory'].values())
     assert report['lockstep_timeouts'] == 0 and report['dropped_messages'] == 0
-    assert report['lockstep_timeouts_at_s'] == []
+    assert report['lockstep_timeout_events'] == []
     assert report['recorder_lost'] == {} and report['evaluator_lost'] == {}
     assert set(report['criteria']) == {'memory_growth_below_10_percent', 'no_lockstep_timeout',
                                        'no_message_lost'}

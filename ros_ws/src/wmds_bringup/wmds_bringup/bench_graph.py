@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 __all__ = ['BenchError', 'ClockWatch', 'ProcessMonitor', 'ProcessSample', 'bench_graph',
-           'delivery', 'isolated_ros_environment', 'lockstep_timeout_stamps', 'lockstep_timeouts',
+           'delivery', 'isolated_ros_environment', 'lockstep_timeout_events', 'lockstep_timeouts',
            'measure_ceiling', 'measure_graph', 'parse_cpu_ticks', 'parse_status_kib',
            'speed_figures', 'stepping_cpu_shares']
 
@@ -318,18 +318,23 @@ def measure_graph(environment: Mapping[str, str], duration_s: float, *, single_p
         'cpu_ms_per_step': {name: share / steps_per_s * 1e3 for name, share in shares.items()},
         'peak_rss_mb': {name: kib / 1024 for name, kib in monitor.peak_rss_kib.items()},
         'lockstep_timeouts': lockstep_timeouts(run_dir / 'logs'),
-        'lockstep_timeouts_at_s': lockstep_timeout_stamps(run_dir / 'logs'),
+        'lockstep_timeout_events': lockstep_timeout_events(run_dir / 'logs'),
     }
 
 
-def lockstep_timeout_stamps(logs: Path) -> list[float]:
-    """Simulated times (s) of the lockstep timeouts the plant logged (throttled to one a second
-    of wall time, so a long stall shows once)."""
-    stamps: list[float] = []
+def lockstep_timeout_events(logs: Path) -> list[dict[str, Any]]:
+    """The lockstep timeouts the plant logged, in simulated time: ``at_s`` and the inputs it
+    held (``holding``: the ones whose sample had not come). The plant throttles the warning to
+    one a second of wall time, so a long stall shows once."""
+    events: list[dict[str, Any]] = []
     for log in logs.glob('*.log'):
-        stamps += [float(found) for found in
-                   re.findall(r'lockstep timeout at (\d+(?:\.\d+)?) s', log.read_text())]
-    return sorted(stamps)
+        for at_s, holding in re.findall(
+                r'lockstep timeout at (\d+(?:\.\d+)?) s: holding the last ([^\n]*)',
+                log.read_text()):
+            events.append({'at_s': float(at_s),
+                           'holding': [topic.strip() for topic in holding.split(',')
+                                       if topic.strip()]})
+    return sorted(events, key=lambda event: event['at_s'])
 
 
 def lockstep_timeouts(logs: Path) -> int:

@@ -42,9 +42,9 @@ def _run(args: argparse.Namespace) -> int:
     print(f'{report["simulated_s"]:.0f} s simulated in {report["stepping_wall_s"]:.0f} s '
           f'({report["real_time_factor"]:.2f}x real time), {report["lockstep_timeouts"]} '
           f'lockstep timeouts, {report["dropped_messages"]} messages lost')
-    if report['lockstep_timeouts_at_s']:
-        print('  lockstep timeouts at ' + ', '.join(
-            f'{stamp:.3f} s' for stamp in report['lockstep_timeouts_at_s']) + ' of simulated time')
+    for event in report['lockstep_timeout_events']:
+        print(f'  lockstep timeout at {event["at_s"]:.3f} s simulated: held '
+              f'{", ".join(event["holding"]) or "nothing (no input missing)"}')
     for direction in ('recorder_lost', 'evaluator_lost'):
         for topic, count in sorted(report[direction].items()):
             print(f'  {direction.replace("_", " ")}: {count} of {topic}')

@@ -74,7 +74,7 @@ def soak(duration_s: float = 2880.0, *, config: str = 'default', settle_share: f
         'settle_share': settle_share, 'memory': growth,
         'largest_growth': {'process': worst, 'growth': growth[worst]['growth']},
         'lockstep_timeouts': run['lockstep_timeouts'],
-        'lockstep_timeouts_at_s': run['lockstep_timeouts_at_s'],
+        'lockstep_timeout_events': run['lockstep_timeout_events'],
         'dropped_messages': run['dropped_messages'],
         'recorder_lost': run['recorder_lost'], 'evaluator_lost': run['evaluator_lost'],
         'criteria': {
