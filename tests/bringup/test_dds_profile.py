@@ -1,12 +1,12 @@
 """The launcher's Fast DDS profile repairs a sample the transport dropped within milliseconds.
 
-A reader whose process is not scheduled (here: SIGSTOP, on a saturated machine: a starved
-receive thread) overflows its transport queue, and the samples that did not fit are dropped
-below the reliability protocol. The writer learns of it only from the reader's answer to a
-heartbeat; it sends one with every sample, so while samples flow the loss is repaired at once.
-A lockstep partner sends nothing more until it gets an answer, so only the periodic heartbeat
-helps: Fast DDS's default is 3 s (longer than the plant's 1 s lockstep timeout), wmds's profile
-(ros_ws/src/wmds_bringup/config/fastdds_profiles.xml) sets 20 ms.
+A reader whose process is not scheduled (here: SIGSTOP; on a saturated machine: a starved
+receive thread) overflows its shared-memory port, and the samples that did not fit are dropped
+below the reliability protocol. They are resent only after the writer's next periodic
+heartbeat - measured: even though the stall ends while the writer still publishes, the reader
+completes 1.8-2.3 s after the writer's last sample with Fast DDS's 3 s default, longer than the
+plant's 1 s lockstep timeout and than the writers' 200-sample histories last at 1 kHz. wmds's
+profile (ros_ws/src/wmds_bringup/config/fastdds_profiles.xml) sets 20 ms.
 """
 
 from __future__ import annotations

@@ -83,7 +83,6 @@ class ExpectedEndpoints:
 
     subscriptions: Counter[str]
     publishers: Counter[str]
-    nodes: tuple[str, ...]
     unreadable: tuple[str, ...]
 
 
@@ -110,8 +109,7 @@ def expected_endpoints(directory: str | Path, *, exclude: str) -> ExpectedEndpoi
             publishers.update(str(topic) for topic in endpoints['publishers'])
         except (OSError, ValueError, KeyError, TypeError):
             unreadable.append(marker.name)
-    return ExpectedEndpoints(subscriptions, publishers, tuple(m.name for m in markers),
-                             tuple(unreadable))
+    return ExpectedEndpoints(subscriptions, publishers, tuple(unreadable))
 
 
 DRAIN_QUIET_S = 0.3
