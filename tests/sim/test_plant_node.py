@@ -460,9 +460,9 @@ def test_realtime_mode_steps_with_wall_time_without_waiting_for_commands(tmp_pat
     assert elapsed >= 0.48
 
 
-def declare_endpoints(run_dir: Path, node, name: str | None = None) -> None:
+def declare_endpoints(run_dir: Path, node) -> None:
     """The ready marker a launched node writes, for a node of the test process."""
-    write_ready_marker(run_dir, name or node.get_name(),
+    write_ready_marker(run_dir, node.get_name(),
                        subscriptions=[item.topic_name for item in node.subscriptions],
                        publishers=[item.topic_name for item in node.publishers])
 
