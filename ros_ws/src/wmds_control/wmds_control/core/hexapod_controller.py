@@ -341,7 +341,7 @@ class _Limiter:
     moves along the (discrete) braking curve ``v ≈ v_target + sign(e)·√(2 a_max |e|)`` relative
     to the (velocity-limited) target motion, so a step is approached time-optimally, and it
     brakes early enough to stop at the stroke ends. The only overshoot is the quantisation of
-    the braking curve to whole steps: at most a few a_max·dt² (1e-5 rad at 1 kHz and
+    the braking curve to whole steps: about 10 a_max·dt² at most (1.3e-5 rad at 1 kHz and
     100 °/s², measured over 0.01-0.2 rad steps), taken back by the exact final steps.
     """
 
