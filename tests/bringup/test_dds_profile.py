@@ -80,3 +80,12 @@ def test_the_profile_repairs_a_dropped_sample_of_a_silent_writer_within_its_hear
     # loaded machine. Measured: 0.0 s (the last samples arrive before the writer's end stamp).
     delays = [repair_delay_s(environment) for _ in range(2)]
     assert max(delays) < 0.5, delays
+
+
+def test_a_profile_the_user_names_is_left_alone_and_the_shipped_one_exists(tmp_path) -> None:
+    own = tmp_path / 'site_profiles.xml'
+    assert node_environment({DDS_PROFILES_ENV: str(own)})[DDS_PROFILES_ENV] == str(own)
+    shipped = Path(node_environment({})[DDS_PROFILES_ENV])
+    assert shipped.is_file()
+    assert '<heartbeatPeriod>' in shipped.read_text(encoding='utf-8')
+    assert node_environment({})['PYTHONUNBUFFERED'] == '1'
