@@ -5,7 +5,7 @@ receive thread) overflows its shared-memory port, and the samples that did not f
 below the reliability protocol. They are resent only after the writer's next periodic
 heartbeat - measured: even though the stall ends while the writer still publishes, the reader
 completes 1.8-2.3 s after the writer's last sample with Fast DDS's 3 s default, longer than the
-plant's 1 s lockstep timeout and than the writers' 200-sample histories last at 1 kHz. wmds's
+plant's 1 s lockstep timeout and than the writers' 1000-sample histories last at 1 kHz. wmds's
 profile (ros_ws/src/wmds_bringup/config/fastdds_profiles.xml) sets 20 ms.
 """
 

@@ -294,7 +294,7 @@ def _drive_lockstep(tmp_path: Path, controller: dict, *, garbage: bool,
         while len(plant.setpoints) < STEPS and time.monotonic() < deadline:
             plant.spin(0.01)
         count_at_end = len(plant.setpoints)
-        plant.spin(0.3)   # > stale_timeout_s (50 ms) of silence
+        plant.spin(1.3)   # > plant.lockstep_timeout_s (1 s) of silence: stale in lockstep
         diagnostics = _wait_diagnostics(plant)
         alive = node.poll() is None
     finally:

@@ -64,7 +64,7 @@ OUTPUTS = ('motion/demanded_acceleration', 'motion/tilt', 'motion/reference_spec
 #: turn, where position, velocity and yaw all change, so that holding is visible in the output.
 HELD_STEP = 420
 #: The test never has more than this many odometry samples ahead of the last wheel command, far
-#: below the queue depths of the contract (sensor 200, command 50): nothing can be dropped.
+#: below the queue depths of the contract (1000): nothing can be dropped.
 WINDOW = 20
 
 

@@ -166,7 +166,7 @@ def check_survivors_report_stale_input(bag: Path, victim: str, killed_wall_s: fl
     if victim not in ('evaluator', 'recorder'):   # their outputs are nobody's input
         assert watched, f'no survivor reads a topic of {victim}'
     # The newest report of every watched input, at least 2 s after the kill: 1 s of wall-time
-    # staleness (0.05 s for the controller's subject IMU) plus a 1-Hz report period.
+    # staleness (plant.lockstep_timeout_s) plus a 1-Hz report period.
     newest = {}
     for status in every:
         key = (status.node, input_topic(status.name))

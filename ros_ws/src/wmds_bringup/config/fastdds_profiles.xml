@@ -8,8 +8,8 @@
   heartbeatPeriod: a sample the transport drops below the reliability protocol (a reader's
   shared-memory port overflows while its process is not scheduled: a saturated machine) is
   resent only after the writer's next periodic heartbeat: 3 s by default, longer than the
-  plant's 1 s lockstep timeout and than the 0.05-0.2 s the writers' histories hold at 1 kHz
-  (past that the sample is gone for good). 20 ms repairs it within a few steps.
+  plant's 1 s lockstep timeout and than a sample stays in its writer's history (the contract's
+  depth, 1 s at 1 kHz; past that it is gone for good). 20 ms repairs it within a few steps.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <data_writer profile_name="wmds_writer" is_default_profile="true">

@@ -15,12 +15,16 @@ frames:
 
 qos:
   # Sensor streams feed the controllers sample by sample in lockstep: nothing may be dropped, so
-  # they are reliable with a deep queue, and transient-local so that a reader matched a moment
-  # after the first samples still gets them. Real drivers must offer the same.
-  sensor: {reliability: reliable, durability: transient_local, history: keep_last, depth: 200}
-  # Commands: reliable, with a short queue; transient-local for the same start-up reason (the
-  # consumers' lockstep rule drops any sample older than the one a step needs).
-  command: {reliability: reliable, durability: transient_local, history: keep_last, depth: 50}
+  # they are reliable, and transient-local so that a reader matched a moment after the first
+  # samples still gets them. Real drivers must offer the same. The depth is the writer's
+  # history, i.e. how long a sample a starved reader (the recorder on a saturated machine) has
+  # not acknowledged can still be resent: 1000 samples, 1 s at 1 kHz (docs/node-graph.md,
+  # Start and transport).
+  sensor: {reliability: reliable, durability: transient_local, history: keep_last, depth: 1000}
+  # Commands: reliable and transient-local for the same reasons (the consumers' lockstep rule
+  # drops any sample older than the one a step needs); hexapod/setpoint runs at 1 kHz, so the
+  # same depth. With 50, a recorder stall of ~0.17 s at 0.35x real time lost 10 set-points.
+  command: {reliability: reliable, durability: transient_local, history: keep_last, depth: 1000}
   # Published once per run and kept for late joiners (recorder, check-driver).
   latched: {reliability: reliable, durability: transient_local, history: keep_last, depth: 1}
   # Status: a lost message is replaced by the next one.

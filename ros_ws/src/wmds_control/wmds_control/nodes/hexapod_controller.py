@@ -34,8 +34,10 @@ core holds the command and, after ``stale_timeout_s`` of such steps, ramps to ne
 required input whose sample was rejected is replaced by its last accepted sample (counted
 ``held``). Gaps longer than :data:`MAX_FILL_STEPS` are not filled (counted). When the plant's
 stream stops, the node publishes nothing for stamps it has no input for; a steady (wall-clock)
-timer reports the input stale in diagnostics after ``hexapod_controller.stale_timeout_s``. A plant
-that is alive steps at least once per ``plant.lockstep_timeout_s`` (it holds missing commands), so
+timer reports the input stale in diagnostics after ``plant.lockstep_timeout_s`` (or
+``hexapod_controller.stale_timeout_s`` if longer; a shorter silence is a slow machine, and the
+50 ms of the realtime default made a lockstep soak on a saturated machine log hundreds of stale
+warnings for a healthy graph). A plant that is alive steps at least once per ``plant.lockstep_timeout_s`` (it holds missing commands), so
 after :data:`TIME_MASTER_LOST_TIMEOUTS` such timeouts of silence before the end of the run the time
 master is taken as lost: the node then steps the core with ``valid = False`` at the controller
 rate, as in realtime, so the set-point ramps to neutral within the hexapod limits (stamps continue
@@ -191,7 +193,11 @@ class HexapodControllerNode(Node):
             modes & {'clc', 'preview'}), 'motion/tilt': True, 'odom': self.preview}
         self.input_guards: dict[str, InputGuard] = {}
         self.inboxes: dict[str, Inbox] = {}
-        stale_s = self.config.stale_timeout_s
+        # In lockstep a live plant steps at least once per plant.lockstep_timeout_s (it holds a
+        # missing command), so a shorter silence is a slow machine, not a stale input.
+        self.stale_after_s = (max(self.config.stale_timeout_s, self.plant.lockstep_timeout_s)
+                              if self.lockstep else self.config.stale_timeout_s)
+        stale_s = self.stale_after_s
         for topic, default in (('imu/subject', _Imu(_GRAVITY3, _ZERO3)),
                                ('imu/base', _Imu(_GRAVITY3, _ZERO3)),
                                ('hexapod/state', _State((0.0,) * 6, (0.0,) * 6))):
@@ -446,7 +452,7 @@ class HexapodControllerNode(Node):
     def _on_watchdog(self) -> None:
         """Steady-clock staleness of the subject stream; realtime: keep stepping while stale."""
         silent_s = time.monotonic() - self._last_subject_wall
-        if silent_s <= self.config.stale_timeout_s:
+        if silent_s <= self.stale_after_s:
             return
         if not self._input_stale:
             self._input_stale = True
