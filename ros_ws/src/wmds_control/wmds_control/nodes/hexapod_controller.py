@@ -37,8 +37,9 @@ stream stops, the node publishes nothing for stamps it has no input for; a stead
 timer reports the input stale in diagnostics after ``plant.lockstep_timeout_s`` (or
 ``hexapod_controller.stale_timeout_s`` if longer; a shorter silence is a slow machine, and the
 50 ms of the realtime default made a lockstep soak on a saturated machine log hundreds of stale
-warnings for a healthy graph). A plant that is alive steps at least once per ``plant.lockstep_timeout_s`` (it holds missing commands), so
-after :data:`TIME_MASTER_LOST_TIMEOUTS` such timeouts of silence before the end of the run the time
+warnings for a healthy graph). A plant that is alive steps at least once per
+``plant.lockstep_timeout_s`` (it holds missing commands), so after
+:data:`TIME_MASTER_LOST_TIMEOUTS` such timeouts of silence before the end of the run the time
 master is taken as lost: the node then steps the core with ``valid = False`` at the controller
 rate, as in realtime, so the set-point ramps to neutral within the hexapod limits (stamps continue
 the 1-ms grid from the last output). A subject sample newer than the last output ends that; older
@@ -197,7 +198,6 @@ class HexapodControllerNode(Node):
         # missing command), so a shorter silence is a slow machine, not a stale input.
         self.stale_after_s = (max(self.config.stale_timeout_s, self.plant.lockstep_timeout_s)
                               if self.lockstep else self.config.stale_timeout_s)
-        stale_s = self.stale_after_s
         for topic, default in (('imu/subject', _Imu(_GRAVITY3, _ZERO3)),
                                ('imu/base', _Imu(_GRAVITY3, _ZERO3)),
                                ('hexapod/state', _State((0.0,) * 6, (0.0,) * 6))):
@@ -205,14 +205,15 @@ class HexapodControllerNode(Node):
             bounds = dict(spec.plausible)
             if topic == 'hexapod/state':
                 bounds['pose.orientation (norm)'] = QUATERNION_NORM_BOUNDS
-            self.input_guards[topic] = InputGuard(topic, bounds=bounds, stale_after_s=stale_s,
+            self.input_guards[topic] = InputGuard(topic, bounds=bounds,
+                                                  stale_after_s=self.stale_after_s,
                                                   expected_frame=spec.frame_id)
             self.inboxes[topic] = Inbox(topic, period_ns=round(_NS / spec.rate_hz), latency_ns=0,
                                         default=default, lockstep=self.lockstep)
         tilt = contract.topic('motion/tilt')
         tilt_period_ns = round(_NS / tilt.rate_hz)
         self.input_guards['motion/tilt'] = InputGuard('motion/tilt', bounds=TILT_BOUNDS,
-                                                      stale_after_s=max(stale_s, 0.1),
+                                                      stale_after_s=max(self.stale_after_s, 0.1),
                                                       expected_frame=tilt.frame_id)
         self.inboxes['motion/tilt'] = Inbox('motion/tilt', period_ns=tilt_period_ns,
                                             latency_ns=tilt_period_ns, default=(0.0,) * 4,
