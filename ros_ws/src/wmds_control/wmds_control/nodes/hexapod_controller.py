@@ -453,7 +453,9 @@ class HexapodControllerNode(Node):
     def _on_watchdog(self) -> None:
         """Steady-clock staleness of the subject stream; realtime: keep stepping while stale."""
         silent_s = time.monotonic() - self._last_subject_wall
-        if silent_s <= self.stale_after_s:
+        # The launcher starts the lockstep plant last, once this node is ready: silence before
+        # its first sample is the start-up, not a stale input.
+        if silent_s <= self.stale_after_s or (self.lockstep and self._last_subject_ns is None):
             return
         if not self._input_stale:
             self._input_stale = True
