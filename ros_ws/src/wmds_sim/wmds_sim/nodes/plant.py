@@ -205,6 +205,7 @@ class PlantNode(Node):
         self._discovered_wall_ns: int | None = None
         self._discovered_counts: tuple[int, ...] = ()
         self._expected: ExpectedEndpoints | None = None
+        self._markers_read = False
         self._rate_mark = (time.monotonic_ns(), 0)
         self._steps_per_s = 0.0
         self._saturation_reported = np.zeros_like(self.plant.hexapod.saturation_counts)
@@ -439,7 +440,10 @@ class PlantNode(Node):
         those. Without markers (a plant started on its own) it waits for the lockstep partners
         and then until no reader count has changed for ``DISCOVERY_SETTLE_S``.
         """
-        if self._expected is None and self.run.directory:
+        if not self._markers_read and self.run.directory:
+            # Once, at the first watchdog tick: every marker exists by then (the launcher starts
+            # the plant last; one process writes all markers before it spins).
+            self._markers_read = True
             self._expected = expected_endpoints(self.run.directory, exclude=self.get_name())
             if self._expected is not None and self._expected.unreadable:
                 self.get_logger().warning(
