@@ -11,7 +11,8 @@ advanced. Then:
   staleness: in lockstep a dead plant stops simulated time);
 - plant killed: the launcher ends the run by itself after its grace period, and the hexapod
   controller's set-point ramps to neutral within the hexapod's velocity and acceleration limits;
-- recorder killed: ``recover_bag`` gets back >= 99 % of the messages published before the kill.
+- recorder killed: ``recover_bag`` gets back >= 99 % of the messages published before the kill,
+  and what it lost is the tail of each stream, not a sample in the middle.
 """
 
 from __future__ import annotations
@@ -51,14 +52,21 @@ from wmds_sim.ros_adapter.contract import load_contract, qos_profile  # noqa: E4
 SIM = yaml.safe_load(nodeset_path('sim').read_text())
 NODES = list(SIM['nodes'])
 #: Simulated time the graph runs before the kill: every node has reported in /diagnostics by
-#: then (1 Hz wall), and the recorder has written a few thousand messages.
+#: then (1 Hz wall).
 RUN_BEFORE_KILL_S = 0.6
+#: ... and before the recorder's kill. The recorder is outside the lockstep loop, which does not
+#: wait for it: on this 2-core machine it was measured 40-60 ms of simulated time behind the loop
+#: at the kill (its process went 40-160 ms of wall time without taking a message while the loop
+#: ran on), and a SIGKILL loses what it had not yet taken plus one flush period. >= 99 % is a
+#: statement about a run at least a hundred times that long; after 0.6 s one such stall alone
+#: was 10 % of the messages.
+RECORDER_RUN_BEFORE_KILL_S = 10.0
 #: Wall time the survivors are watched after the kill: the 1 s input staleness of the nodes
 #: plus two 1-Hz diagnostics periods.
 WATCH_AFTER_KILL_S = 3.0
-#: Recorder flush period of these runs. A SIGKILL loses at most the messages of one flush
-#: period; >= 99 % therefore needs the recorder to have run for >= 100 flush periods, which the
-#: short runs here reach with 20 ms (the 0.25 s default reaches it after 25 s of wall time).
+#: Recorder flush period of these runs. A SIGKILL loses the messages of up to one flush period
+#: besides the recorder's lag; 20 ms keeps that well under 1 % of the recorder's run here (the
+#: 0.25 s default needs a run of more than 25 s of wall time).
 FLUSH_PERIOD_S = 0.02
 #: Messages of the lockstep loop stamped this long before the last /clock the test saw were
 #: certainly published before the kill: the plant steps t only with the set-point of t - 5 ms
@@ -102,7 +110,7 @@ class ClockWatch:
         rclpy.shutdown(context=self.context)
 
 
-def run_and_kill(tmp_path: Path, victim: str) -> dict:
+def run_and_kill(tmp_path: Path, victim: str, run_before_kill_s: float) -> dict:
     """Run the graph, SIGKILL ``victim``, end the run; what the test needs to know about it."""
     run_dir = tmp_path / 'run'
     output = tmp_path / 'launcher.txt'
@@ -113,8 +121,8 @@ def run_and_kill(tmp_path: Path, victim: str) -> dict:
              '--duration', '600', '--out', str(run_dir)], stdout=sink, stderr=subprocess.STDOUT,
             text=True, env=dict(os.environ))
     try:
-        deadline = time.monotonic() + 90
-        while clock.sim_ns < RUN_BEFORE_KILL_S * 1e9:
+        deadline = time.monotonic() + 90 + 5 * run_before_kill_s   # >= 0.2x real time
+        while clock.sim_ns < run_before_kill_s * 1e9:
             assert launcher.poll() is None, output.read_text()[-3000:]
             assert time.monotonic() < deadline, 'the graph did not advance simulated time'
             clock.spin_for(0.1)
@@ -137,7 +145,8 @@ def run_and_kill(tmp_path: Path, victim: str) -> dict:
 @pytest.mark.parametrize('victim', NODES)
 def test_a_killed_node_is_named_and_the_others_degrade_safely(tmp_path: Path,
                                                               victim: str) -> None:
-    run = run_and_kill(tmp_path, victim)
+    run = run_and_kill(tmp_path, victim, RECORDER_RUN_BEFORE_KILL_S if victim == 'recorder'
+                       else RUN_BEFORE_KILL_S)
     output = run['output']
     assert run['exit_code'] == FAILED_NODE_EXIT_BASE + NODES.index(victim), output[-3000:]
     assert f'node {victim} died (SIGKILL) ({victim}: killed by SIGKILL); logs in' in output, \
@@ -227,11 +236,24 @@ def check_recovered_bag(bag: Path, destination: Path, killed_sim_ns: int) -> Non
     loop = ('plant', 'hexapod_controller', 'motion_cueing', 'motion_control')
     times = log_times(destination)
     expected = recovered_count = 0
+    shortfalls, holes = {}, {}
     for spec in contract.topics.values():
         if spec.publisher not in loop or spec.rate_hz < 100:
             continue
         name = spec.name if spec.name.startswith('/') else f'/{spec.name}'
-        expected += reference_ns // round(1e9 / spec.rate_hz) + 1
-        recovered_count += sum(1 for stamp in times.get(name, ()) if stamp <= reference_ns)
+        period_ns = round(1e9 / spec.rate_hz)
+        grid = set(range(0, reference_ns + 1, period_ns))
+        stamps = set(times.get(name, ())) & grid
+        expected += len(grid)
+        recovered_count += len(stamps)
+        if missing := sorted(grid - stamps):
+            shortfalls[name] = (f'{len(missing)} missing, first at {missing[0] * 1e-6:.0f} ms, '
+                                f'last at {missing[-1] * 1e-6:.0f} ms')
+            # What the recorder had not taken or flushed is the newest; a gap before the last
+            # recovered sample would be a loss of a different kind (history, chunk, recovery).
+            if stamps and missing[0] < max(stamps):
+                holes[name] = [stamp * 1e-6 for stamp in missing if stamp < max(stamps)][:10]
     assert expected > 2500, expected   # long enough for one message in a hundred to matter
-    assert recovered_count >= 0.99 * expected, (recovered_count, expected)
+    assert recovered_count >= 0.99 * expected, \
+        (recovered_count, expected, f'reference {reference_ns * 1e-6:.0f} ms', shortfalls)
+    assert not holes, f'samples missing before the last recovered one (ms): {holes}'
