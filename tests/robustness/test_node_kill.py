@@ -56,10 +56,11 @@ NODES = list(SIM['nodes'])
 RUN_BEFORE_KILL_S = 0.6
 #: ... and before the recorder's kill. The recorder is outside the lockstep loop, which does not
 #: wait for it: on this 2-core machine it was measured 40-60 ms of simulated time behind the loop
-#: at the kill (its process went 40-160 ms of wall time without taking a message while the loop
-#: ran on), and a SIGKILL loses what it had not yet taken plus one flush period. >= 99 % is a
-#: statement about a run at least a hundred times that long; after 0.6 s one such stall alone
-#: was 10 % of the messages.
+#: at the kill: its process went 40-160 ms of wall time without taking a message while the loop
+#: ran on (up to 270 ms with a second graph on the machine), runnable but waiting for a core all
+#: that time (/proc schedstat). A SIGKILL loses what it had not yet taken plus one flush period;
+#: >= 99 % is a statement about a run at least a hundred times that long. After 0.6 s one such
+#: stall alone was 10 % of the messages.
 RECORDER_RUN_BEFORE_KILL_S = 10.0
 #: Wall time the survivors are watched after the kill: the 1 s input staleness of the nodes
 #: plus two 1-Hz diagnostics periods.
