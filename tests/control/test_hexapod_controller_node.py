@@ -465,7 +465,10 @@ def test_in_realtime_stale_inputs_ramp_the_setpoint_to_neutral_within_the_limits
                                 m.pose.orientation.z, m.pose.orientation.w)[0] for m in received]
     # It followed the command (reached within 0.3 s at 25 deg/s) and held it while the input was
     # invalid but not yet stale; 1e-9: quaternion round trip.
-    assert roll[first_safe - 1] == pytest.approx(roll_command, abs=1e-9)
+    assert roll[first_safe - 1] == pytest.approx(roll_command, abs=1e-9), (
+        f'{len(received)} set-points, first safe at {first_safe} '
+        f'({stamps[first_safe] * 1e-6:.0f} ms), roll before: {roll[first_safe - 5:first_safe]}',
+        diagnostics.get('safety'))
     # The ramp: stepped by the watchdog on the 1-ms grid, in MODE_SAFE to the end, to neutral.
     ramp = slice(first_safe - 1, len(received))
     assert all(b - a == MS for a, b in zip(stamps[ramp], stamps[ramp][1:], strict=False))
