@@ -252,8 +252,9 @@ def check_recovered_bag(bag: Path, destination: Path, killed_sim_ns: int) -> Non
                                 f'last at {missing[-1] * 1e-6:.0f} ms')
             # What the recorder had not taken or flushed is the newest; a gap before the last
             # recovered sample would be a loss of a different kind (history, chunk, recovery).
-            if stamps and missing[0] < max(stamps):
-                holes[name] = [stamp * 1e-6 for stamp in missing if stamp < max(stamps)][:10]
+            newest = max(stamps, default=-1)
+            if missing[0] < newest:
+                holes[name] = [stamp * 1e-6 for stamp in missing if stamp < newest][:10]
     assert expected > 2500, expected   # long enough for one message in a hundred to matter
     assert recovered_count >= 0.99 * expected, \
         (recovered_count, expected, f'reference {reference_ns * 1e-6:.0f} ms', shortfalls)
