@@ -24,5 +24,8 @@ RUN source /opt/ros/jazzy/setup.bash \
 
 COPY docker/entrypoint.sh /usr/local/bin/wmds-entrypoint
 ENV RMW_IMPLEMENTATION=rmw_fastrtps_cpp
+# Every process in the image, `ros2 run` nodes included, gets the launcher's Fast DDS profile:
+# the 20 ms heartbeat and user data over UDP (docs/node-graph.md#start-and-transport).
+ENV FASTRTPS_DEFAULT_PROFILES_FILE=/opt/wmds/ros_ws/install/wmds_bringup/share/wmds_bringup/config/fastdds_profiles.xml
 ENTRYPOINT ["/usr/local/bin/wmds-entrypoint"]
 CMD ["ros2", "run", "wmds_bringup", "wmds", "doctor"]

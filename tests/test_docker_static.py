@@ -68,3 +68,17 @@ def test_compose_runs_exactly_the_nodes_of_the_sim_node_set() -> None:
     node_services = {name for name, service in compose['services'].items()
                      if '--params-file' in service['command']}
     assert node_services == set(nodeset['nodes'])
+
+
+def test_the_image_gives_every_process_the_launchers_dds_profile() -> None:
+    # `ros2 run` nodes in the containers bypass the launcher, which sets the profile itself.
+    match = re.search(r'^ENV FASTRTPS_DEFAULT_PROFILES_FILE=/opt/wmds/(\S+)$',
+                      (DOCKER / 'Dockerfile').read_text(), re.MULTILINE)
+    assert match, 'the Dockerfile sets no FASTRTPS_DEFAULT_PROFILES_FILE under /opt/wmds'
+    # The image builds with the same colcon layout as the workspace here (WORKDIR /opt/wmds,
+    # --install-base ros_ws/install), so the path must name the installed shipped profile.
+    installed = REPO / match.group(1)
+    from wmds_bringup.launcher import dds_profiles_path
+
+    assert installed.exists(), installed
+    assert installed.read_bytes() == dds_profiles_path().read_bytes()

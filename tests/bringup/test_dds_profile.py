@@ -1,8 +1,9 @@
 """The launcher's Fast DDS profile repairs a sample the transport dropped within milliseconds.
 
 A reader whose process is not scheduled (here: SIGSTOP; on a saturated machine: a starved
-receive thread) overflows its shared-memory port, and the samples that did not fit are dropped
-below the reliability protocol. They are resent only after the writer's next periodic
+receive thread) overflows its receive buffer (with the profile's UDP: the socket's; with Fast
+DDS's default shared memory: its port's 512 descriptors), and the samples that did not fit are
+dropped below the reliability protocol. They are resent only after the writer's next periodic
 heartbeat - measured: even though the stall ends while the writer still publishes, the reader
 completes 1.8-2.3 s after the writer's last sample with Fast DDS's 3 s default, longer than the
 plant's 1 s lockstep timeout and than the writers' 1000-sample histories last at 1 kHz. wmds's
@@ -23,7 +24,7 @@ import pytest
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 pytest.importorskip('rclpy')
 
-from support.processes import FIXTURES  # noqa: E402
+from support.processes import FIXTURES, fixture_command, running  # noqa: E402
 from wmds_bringup.launcher import DDS_PROFILES_ENV, node_environment  # noqa: E402
 
 SAMPLES = 3000
@@ -41,7 +42,8 @@ def repair_delay_s(environment: dict[str, str]) -> float:
     try:
         assert reader.stdout.readline().startswith('FIRST')
         time.sleep(0.3)
-        # 1.5 s at 1 kHz is three times the 512 descriptors of a shared-memory port.
+        # 1.5 s at 1 kHz: three times the 512 descriptors of a shared-memory port, and some
+        # 300 kB of datagrams against a 208 kB UDP socket buffer (kernel default).
         os.kill(reader.pid, signal.SIGSTOP)
         time.sleep(STALL_S)
         os.kill(reader.pid, signal.SIGCONT)
@@ -89,3 +91,31 @@ def test_a_profile_the_user_names_is_left_alone_and_the_shipped_one_exists(tmp_p
     assert shipped.is_file()
     assert '<heartbeatPeriod>' in shipped.read_text(encoding='utf-8')
     assert node_environment({})['PYTHONUNBUFFERED'] == '1'
+
+
+def receive_threads(environment: dict[str, str]) -> set[str]:
+    """Names of the Fast DDS receive threads (``dds.<transport>.<port>``) of a node process."""
+    with running(fixture_command('echo_node.py'), ready_line='echo ready',
+                 env=environment) as process:
+        names = {(task / 'comm').read_text().strip()
+                 for task in Path(f'/proc/{process.pid}/task').iterdir()}
+    return {name for name in names
+            if name.startswith(('dds.shm.', 'dds.udp.')) and name.split('.')[-1].isdigit()}
+
+
+@pytest.mark.skipif(not Path('/proc/self/task').is_dir(), reason='reads thread names in /proc')
+def test_with_the_profile_a_node_receives_over_udp_only(tmp_path: Path) -> None:
+    # A shared-memory port's lock dies with a reader killed while holding it, and every writer
+    # sending to it then stalls (docs/node-graph.md#start-and-transport).
+    environment = node_environment(os.environ)
+    assert environment['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    threads = receive_threads(environment)
+    assert any(name.startswith('dds.udp.') for name in threads), threads
+    assert not any(name.startswith('dds.shm.') for name in threads), threads
+    # The control: Fast DDS's defaults (rmw_fastrtps adds shared memory with LOCALHOST too).
+    defaults = tmp_path / 'defaults.xml'
+    defaults.write_text('<?xml version="1.0" encoding="UTF-8"?>\n<profiles xmlns='
+                        '"http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"/>\n',
+                        encoding='utf-8')
+    control = receive_threads(dict(environment, **{DDS_PROFILES_ENV: str(defaults)}))
+    assert any(name.startswith('dds.shm.') for name in control), control

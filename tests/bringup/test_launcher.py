@@ -78,6 +78,54 @@ def test_a_dying_node_leaves_the_others_running_and_the_exit_code_names_it(
     assert int((tmp_path / 'count.txt').read_text()) >= 20
 
 
+def test_a_node_that_ends_before_the_run_is_a_failure_named_by_the_exit_code(
+        tmp_path: Path) -> None:
+    path = nodeset(tmp_path, {
+        'finisher': {'package': 'wmds_fixture_nodes', 'executable': 'finisher',
+                     'parameters': {'ticks': 100}},
+        'quitter': {'package': 'wmds_fixture_nodes', 'executable': 'finisher',
+                    'parameters': {'ticks': 5}},
+    }, ['finisher'])
+    result = launch(path, tmp_path / 'run')
+    assert result.returncode == 11, result.stderr
+    assert 'node quitter ended before the run did\n' in result.stderr
+    assert 'node quitter ended before the run did (quitter: exit status 0); logs in' \
+        in result.stderr
+
+
+def test_sigterm_makes_a_node_write_its_stacks_and_still_stop_cleanly(tmp_path: Path) -> None:
+    # The launcher's SIGTERM comes only after a node ignored SIGINT for its whole grace period:
+    # the stacks say where it hung (a node blocked in a C call never runs a Python handler).
+    env = dict(os.environ)
+    env['PYTHONPATH'] = f'{FIXTURES}{os.pathsep}{env.get("PYTHONPATH", "")}'
+    out_file = tmp_path / 'count.txt'
+    process = subprocess.Popen(
+        [sys.executable, '-m', 'wmds_fixture_nodes.nodes.listener', '--ros-args', '-p',
+         f'out_file:={out_file}'], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True)
+    def has_a_participant() -> bool:   # created after main_for installed the handlers
+        try:
+            return any((task / 'comm').read_text().startswith('dds.')
+                       for task in Path(f'/proc/{process.pid}/task').iterdir())
+        except OSError:   # not yet, or a thread ended while being read
+            return False
+
+    try:
+        deadline = time.monotonic() + 30
+        while not has_a_participant() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        process.send_signal(signal.SIGTERM)
+        output, _ = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert process.returncode == 0, output
+    assert 'most recent call first' in output, output
+    assert 'in main_for' in output, output
+    assert out_file.read_text() == '0'   # close() ran: the stop was clean
+
+
 def test_sigint_shuts_everything_down_cleanly(tmp_path: Path) -> None:
     process = launch(chatter(tmp_path, ticks=100_000), tmp_path / 'run', wait=False)
     deadline = time.monotonic() + 30

@@ -12,17 +12,20 @@ Supervision rules:
   written its ready marker ``<run_dir>/ready/<node>`` (all its subscriptions exist).
 - A node that dies while the others run is reported at once (``node <name> died (SIGKILL)``,
   ``node <name> died (exit status 3)``); the others keep running (they detect the stale input
-  themselves and go to their safe states).
+  themselves and go to their safe states). So does a node outside ``end_with`` that ends with
+  status 0 before the run is over (``node <name> ended before the run did``): every such node
+  runs until it is shut down, so the run is incomplete.
 - When a node listed in ``end_with`` exits with status 0, or on SIGINT/SIGTERM, every remaining
   node gets SIGINT, then SIGTERM after ``shutdown_timeout_s``, then SIGKILL; the nodes listed in
   ``stop_last`` (the recorder) only once all the others have ended.
 - When a node listed in ``end_with`` dies (the plant: the run can never reach its end), the
   others keep running for ``end_node_failure_grace_s`` so they report the stale input and the
   hexapod controller ramps to neutral, then they are shut down as above.
-- Exit status: 0 if every node ended cleanly; otherwise ``10 + index`` (in the node set's order)
-  of the node that failed first in time (a node that died while the graph ran comes before one
-  that failed during the shutdown it caused), and the summary names it:
-  ``node plant died (SIGKILL); ...`` or ``node crasher failed (crasher: exit status 3); ...``.
+- Exit status: 0 if every node ended cleanly when it was meant to; otherwise ``10 + index`` (in
+  the node set's order) of the node that failed first in time (a node that died while the graph
+  ran comes before one that failed during the shutdown it caused), and the summary names it:
+  ``node plant died (SIGKILL); ...``, ``node crasher failed (crasher: exit status 3); ...`` or
+  ``node quitter ended before the run did (quitter: exit status 0); ...``.
 """
 
 from __future__ import annotations
@@ -318,8 +321,14 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
                 status = process.poll()
                 if status is not None and name not in reported_dead:
                     reported_dead.add(name)
-                    if status == 0:
+                    if status == 0 and name in end_units:
                         report(f'{name} ended: {_describe_status(status)}')
+                    elif status == 0:
+                        # Every other node runs until it is shut down: one that ends by itself
+                        # (a stray SIGTERM) leaves the run incomplete, and in lockstep the
+                        # plant then steps once per lockstep timeout.
+                        died_while_running.append(name)
+                        report(f'node {name} ended before the run did')
                     else:
                         died_while_running.append(name)
                         report(f'node {name} died ({_death_cause(status)})')
@@ -359,9 +368,12 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
     first = failed[0]
     index = order.index(first)
     summary = '; '.join(f'{name}: {_describe_status(statuses[name])}' for name in failed)
-    killed = statuses[first] is not None and statuses[first] < 0
-    head = f'node {first} died ({_death_cause(statuses[first])})' if killed else \
-        f'node {first} failed'
+    if statuses[first] is not None and statuses[first] < 0:
+        head = f'node {first} died ({_death_cause(statuses[first])})'
+    elif statuses[first] == 0:
+        head = f'node {first} ended before the run did'
+    else:
+        head = f'node {first} failed'
     return LaunchResult(FAILED_NODE_EXIT_BASE + index, statuses, failed,
                         f'{head} ({summary}); logs in {logs}')
 

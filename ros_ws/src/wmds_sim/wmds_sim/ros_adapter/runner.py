@@ -10,6 +10,7 @@ for example the recorder closes its bag.
 from __future__ import annotations
 
 import dataclasses
+import faulthandler
 import json
 import os
 import signal
@@ -192,6 +193,11 @@ def _profiled(spin: Callable[[], int], name: str) -> int:
 def main_for(node_class: type[Node], default_name: str, args: Sequence[str] | None = None) -> int:
     """The ``main()`` of a node module: init, construct, spin, clean up."""
     stop = StopRequest()
+    # The launcher sends SIGTERM only to a node that ignored its SIGINT for the whole grace
+    # period. A node stuck in a C call never runs the flag handler, so SIGTERM writes every
+    # thread's Python stack to the node's log at once, saying where it hangs (the flag handler
+    # then runs as well; a plain SIGTERM, as from docker stop, costs a dozen log lines).
+    faulthandler.register(signal.SIGTERM, file=sys.stderr, all_threads=True, chain=True)
     rclpy.init(args=list(sys.argv if args is None else args),
                signal_handler_options=SignalHandlerOptions.NO)
     try:
