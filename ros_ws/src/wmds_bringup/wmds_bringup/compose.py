@@ -26,9 +26,9 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     from wmds_sim.core.schema import ConfigError
-    from wmds_sim.ros_adapter.runner import StopRequest, spin_nodes
+    from wmds_sim.ros_adapter.runner import process_stop_request, spin_nodes
 
-    stop = StopRequest()
+    stop = process_stop_request()
     rclpy.init(args=['wmds_compose', *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     nodes = {}
     try:

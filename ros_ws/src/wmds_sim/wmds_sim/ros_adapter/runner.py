@@ -28,7 +28,7 @@ from rclpy.node import Node
 from wmds_sim.core.schema import ConfigError
 
 __all__ = ['ExpectedEndpoints', 'StopRequest', 'expected_endpoints', 'main_for', 'mark_ready',
-           'spin_nodes', 'write_ready_marker']
+           'process_stop_request', 'spin_nodes', 'write_ready_marker']
 
 
 class StopRequest:
@@ -46,6 +46,19 @@ class StopRequest:
 
     def __bool__(self) -> bool:
         return bool(self.signals)
+
+
+def process_stop_request() -> StopRequest:
+    """The :class:`StopRequest` of a node process, which also says where it hangs on SIGTERM.
+
+    The launcher sends SIGTERM only to a process that ignored its SIGINT for the whole grace
+    period. One stuck in a C call never runs the flag handler, so SIGTERM writes every thread's
+    Python stack to stderr (the node's log) at once; the flag handler then runs as well. A
+    plain SIGTERM, as from ``docker stop``, costs a dozen log lines.
+    """
+    stop = StopRequest()
+    faulthandler.register(signal.SIGTERM, file=sys.stderr, all_threads=True, chain=True)
+    return stop
 
 
 def mark_ready(node: Node) -> None:
@@ -192,12 +205,7 @@ def _profiled(spin: Callable[[], int], name: str) -> int:
 
 def main_for(node_class: type[Node], default_name: str, args: Sequence[str] | None = None) -> int:
     """The ``main()`` of a node module: init, construct, spin, clean up."""
-    stop = StopRequest()
-    # The launcher sends SIGTERM only to a node that ignored its SIGINT for the whole grace
-    # period. A node stuck in a C call never runs the flag handler, so SIGTERM writes every
-    # thread's Python stack to the node's log at once, saying where it hangs (the flag handler
-    # then runs as well; a plain SIGTERM, as from docker stop, costs a dozen log lines).
-    faulthandler.register(signal.SIGTERM, file=sys.stderr, all_threads=True, chain=True)
+    stop = process_stop_request()
     rclpy.init(args=list(sys.argv if args is None else args),
                signal_handler_options=SignalHandlerOptions.NO)
     try:
