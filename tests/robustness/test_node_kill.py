@@ -31,6 +31,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 rclpy = pytest.importorskip('rclpy')
 
 from rclpy.context import Context  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from support.graph_runs import (  # noqa: E402
@@ -62,9 +63,15 @@ RUN_BEFORE_KILL_S = 0.6
 #: >= 99 % is a statement about a run at least a hundred times that long. After 0.6 s one such
 #: stall alone was 10 % of the messages.
 RECORDER_RUN_BEFORE_KILL_S = 10.0
-#: Wall time the survivors are watched after the kill: the 1 s input staleness of the nodes
-#: plus two 1-Hz diagnostics periods.
+#: A survivor's report counts as one "after the kill" this long after it: the 1 s input
+#: staleness of the nodes (plant.lockstep_timeout_s) plus one 1-Hz diagnostics period.
+REPORT_AFTER_KILL_S = 2.0
+#: Wall time the survivors are watched after the kill, at least: two diagnostics periods more.
 WATCH_AFTER_KILL_S = 3.0
+#: ... and at most, waiting for a report of every survivor stamped REPORT_AFTER_KILL_S after the
+#: kill: a node starved of a core (a second graph on this 2-core machine) reports late, and
+#: that it reports at all is what the test asks.
+LATE_REPORT_LIMIT_S = 30.0
 #: Recorder flush period of these runs. A SIGKILL loses the messages of up to one flush period
 #: besides the recorder's lag; 20 ms keeps that well under 1 % of the recorder's run here (the
 #: 0.25 s default needs a run of more than 25 s of wall time).
@@ -85,20 +92,29 @@ def graph_file(tmp_path: Path) -> Path:
     return path
 
 
-class ClockWatch:
-    """The newest /clock of the graph, seen from the test process."""
+class GraphWatch:
+    """The newest /clock of the graph and each node's newest /diagnostics stamp, seen live."""
 
     def __init__(self) -> None:
         self.context = Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('kill_test_clock', context=self.context)
         self.node.create_subscription(Clock, '/clock', self._on_clock, qos_profile('clock'))
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                                      qos_profile('status'))
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.sim_ns = 0
+        self.reported_wall_s: dict[str, float] = {}
 
     def _on_clock(self, message: Clock) -> None:
         self.sim_ns = max(self.sim_ns, message.clock.sec * 10**9 + message.clock.nanosec)
+
+    def _on_diagnostics(self, array: DiagnosticArray) -> None:
+        stamp_s = array.header.stamp.sec + array.header.stamp.nanosec * 1e-9
+        for status in array.status:
+            self.reported_wall_s[status.hardware_id] = max(
+                stamp_s, self.reported_wall_s.get(status.hardware_id, 0.0))
 
     def spin_for(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds
@@ -115,7 +131,7 @@ def run_and_kill(tmp_path: Path, victim: str, run_before_kill_s: float) -> dict:
     """Run the graph, SIGKILL ``victim``, end the run; what the test needs to know about it."""
     run_dir = tmp_path / 'run'
     output = tmp_path / 'launcher.txt'
-    clock = ClockWatch()
+    clock = GraphWatch()
     with output.open('w') as sink:
         launcher = subprocess.Popen(
             [sys.executable, '-m', 'wmds_bringup.cli', 'launch', str(graph_file(tmp_path)),
@@ -131,6 +147,12 @@ def run_and_kill(tmp_path: Path, victim: str, run_before_kill_s: float) -> dict:
         os.kill(pid, signal.SIGKILL)
         killed_wall_s, killed_sim_ns = time.time(), clock.sim_ns
         clock.spin_for(WATCH_AFTER_KILL_S)
+        survivors = set(NODES) - {victim}
+        late_limit = time.monotonic() + LATE_REPORT_LIMIT_S
+        while (launcher.poll() is None and time.monotonic() < late_limit
+               and any(clock.reported_wall_s.get(node, 0.0) <= killed_wall_s + REPORT_AFTER_KILL_S
+                       for node in survivors)):
+            clock.spin_for(0.1)
         if victim not in SIM['end_with']:
             launcher.send_signal(signal.SIGINT)
         launcher.wait(timeout=END_NODE_FAILURE_GRACE_S + 60)
@@ -168,7 +190,8 @@ def check_survivors_report_stale_input(bag: Path, victim: str, killed_wall_s: fl
     every = list(statuses(bag))
     survivors = set(NODES) - {victim}
     # Alive well after the kill: their diagnostics timers kept firing (the recorder heard them).
-    late = {status.node for status in every if status.wall_s > killed_wall_s + 2.0}
+    late = {status.node for status in every
+            if status.wall_s > killed_wall_s + REPORT_AFTER_KILL_S}
     assert survivors <= late, f'no diagnostics after the kill from {survivors - late}'
     topics = {spec.name for spec in load_contract().published_by(victim)}
     watched = {(status.node, input_topic(status.name)) for status in every
@@ -180,7 +203,7 @@ def check_survivors_report_stale_input(bag: Path, victim: str, killed_wall_s: fl
     newest = {}
     for status in every:
         key = (status.node, input_topic(status.name))
-        if key in watched and status.wall_s > killed_wall_s + 2.0:
+        if key in watched and status.wall_s > killed_wall_s + REPORT_AFTER_KILL_S:
             newest[key] = status
     for key in watched:
         assert key in newest, f'{key}: no input report after the kill'
