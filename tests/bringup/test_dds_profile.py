@@ -3,15 +3,18 @@
 A reader whose process is not scheduled (here: SIGSTOP; on a saturated machine: a starved
 receive thread) overflows its receive buffer (with the profile's UDP: the socket's; with Fast
 DDS's default shared memory: its port's 512 descriptors), and the samples that did not fit are
-dropped below the reliability protocol. They are resent only after the writer's next periodic
-heartbeat - measured: even though the stall ends while the writer still publishes, the reader
-completes 1.8-2.3 s after the writer's last sample with Fast DDS's 3 s default, longer than the
-plant's 1 s lockstep timeout and than the writers' 1000-sample histories last at 1 kHz. wmds's
-profile (ros_ws/src/wmds_bringup/config/fastdds_profiles.xml) sets 20 ms.
+dropped below the reliability protocol. When the writer has fallen silent since - the lockstep
+partner waiting for the answer to the sample it lost - only the writer's next periodic heartbeat
+starts the repair: 3 s by default, longer than the plant's 1 s lockstep timeout and than the
+writers' 1000-sample histories last at 1 kHz. wmds's profile
+(ros_ws/src/wmds_bringup/config/fastdds_profiles.xml) sets 20 ms. (With shared memory a loss in
+the middle of a burst waited for the periodic heartbeat too, 1.8-2.3 s after the writer's last
+sample; over UDP the samples that follow it repair it.)
 """
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -28,12 +31,19 @@ from support.processes import FIXTURES, fixture_command, running  # noqa: E402
 from wmds_bringup.launcher import DDS_PROFILES_ENV, node_environment  # noqa: E402
 
 SAMPLES = 3000
-STALL_S = 1.5
+#: The reader is stopped from shortly after the burst's start until this long after its end, so
+#: the samples it loses include the last ones: only a heartbeat can then start their repair.
+RESUME_AFTER_END_S = 0.3
 CONTROL_ATTEMPTS = 4
+#: Repairs slower than this did not come from the 20 ms heartbeat. Measured over UDP: with it
+#: 0.29-0.30 s on an idle machine (each round of resends, heartbeat-started, overflows the
+#: buffer again: some ten rounds for these ~2700 samples), 1.5 s with a kill test's graph on the
+#: same two cores; with the 10 s control 5.4-5.8 s. A graph's losses are a few samples: one round.
+SLOW_REPAIR_S = 2.0
 
 
 def repair_delay_s(environment: dict[str, str]) -> float:
-    """Seconds from the writer's last sample until the stalled reader has every sample."""
+    """Seconds from the stalled reader's resumption until it has every sample (inf: never)."""
     command = [sys.executable, str(FIXTURES / 'burst_link.py')]
     reader = subprocess.Popen([*command, 'read', str(SAMPLES)], stdout=subprocess.PIPE,
                               text=True, env=environment)
@@ -42,13 +52,14 @@ def repair_delay_s(environment: dict[str, str]) -> float:
     try:
         assert reader.stdout.readline().startswith('FIRST')
         time.sleep(0.3)
-        # 1.5 s at 1 kHz: three times the 512 descriptors of a shared-memory port, and some
-        # 300 kB of datagrams against a 208 kB UDP socket buffer (kernel default).
+        # The rest of the 3 s burst at 1 kHz: about ten times what the reader's 208 kB UDP
+        # socket buffer (kernel default) holds, and six times a shared-memory port's 512.
         os.kill(reader.pid, signal.SIGSTOP)
-        time.sleep(STALL_S)
+        assert writer.stdout.readline().startswith('END')
+        time.sleep(RESUME_AFTER_END_S)
+        resumed = time.monotonic()
         os.kill(reader.pid, signal.SIGCONT)
-        end = float(writer.stdout.readline().split()[1])
-        output, _ = reader.communicate(timeout=60)
+        output, _ = reader.communicate(timeout=120)
     finally:
         for process in (reader, writer):
             if process.poll() is None:
@@ -56,18 +67,18 @@ def repair_delay_s(environment: dict[str, str]) -> float:
                 process.kill()
             process.wait(timeout=30)
     done = [float(line.split()[1]) for line in output.splitlines() if line.startswith('ALL')]
-    assert done, f'the reader never got every sample: {output.strip()}'
-    return done[0] - end
+    return done[0] - resumed if done else math.inf
 
 
 def test_the_profile_repairs_a_dropped_sample_of_a_silent_writer_within_its_heartbeat(
         tmp_path: Path) -> None:
     environment = node_environment(os.environ)
     assert environment[DDS_PROFILES_ENV].endswith('fastdds_profiles.xml')
-    # The control: with a 10 s heartbeat the loss waits for the writer's first periodic
-    # heartbeat, 10 s after its creation, about 6 s after its end. Whether the port overflows
-    # depends on scheduling (measured: in 5 of 6 runs with Fast DDS's 3 s default), so the
-    # control tries until it sees it; that the scenario loses samples at all is what it proves.
+    # The control: with a 10 s heartbeat the repair waits for the writer's periodic heartbeats
+    # (the first 10 s after its creation, about 6 s after its end; one per round of resends that
+    # overflow the buffer again), or never comes while the writer lives. Whether anything is
+    # lost depends on scheduling, so the control tries until it sees a loss: that the scenario
+    # loses samples at all is what it proves.
     slow = tmp_path / 'slow_heartbeat.xml'
     slow.write_text(Path(environment[DDS_PROFILES_ENV]).read_text(encoding='utf-8').replace(
         '<sec>0</sec>\n        <nanosec>20000000</nanosec>',
@@ -75,13 +86,11 @@ def test_the_profile_repairs_a_dropped_sample_of_a_silent_writer_within_its_hear
     assert '<sec>10</sec>' in slow.read_text(encoding='utf-8')
     slow_environment = dict(environment, **{DDS_PROFILES_ENV: str(slow)})
     control = []
-    while len(control) < CONTROL_ATTEMPTS and not any(delay > 2.0 for delay in control):
+    while len(control) < CONTROL_ATTEMPTS and not any(delay > SLOW_REPAIR_S for delay in control):
         control.append(repair_delay_s(slow_environment))
-    assert max(control) > 2.0, f'no sample was lost in {len(control)} runs: {control}'
-    # wmds's 20 ms heartbeat + 5 ms response delays; the rest is the reader catching up on a
-    # loaded machine. Measured: 0.0 s (the last samples arrive before the writer's end stamp).
+    assert max(control) > SLOW_REPAIR_S, f'no sample was lost in {len(control)} runs: {control}'
     delays = [repair_delay_s(environment) for _ in range(2)]
-    assert max(delays) < 0.5, delays
+    assert max(delays) < SLOW_REPAIR_S, delays
 
 
 def test_a_profile_the_user_names_is_left_alone_and_the_shipped_one_exists(tmp_path) -> None:

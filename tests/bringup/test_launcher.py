@@ -146,3 +146,43 @@ def test_a_broken_node_set_is_rejected_with_the_key(tmp_path: Path) -> None:
     result = launch(path, tmp_path / 'run')
     assert result.returncode == 1
     assert 'nodes.talker.colour: unknown key' in result.stderr
+
+
+STUCK_TEARDOWN = '''
+import sys, time
+from pathlib import Path
+import rclpy
+from rclpy.node import Node
+from wmds_sim.ros_adapter.runner import spin_nodes
+
+
+class StuckInTeardown(Node):
+    def __init__(self):
+        super().__init__('stuck_in_teardown')
+        self.run_complete = True
+        self.exit_code = 3
+
+    def close(self):
+        Path(sys.argv[1]).write_text('closed')
+
+    def destroy_node(self):
+        time.sleep(60)
+
+
+rclpy.init()
+node = StuckInTeardown()
+sys.exit(spin_nodes([node], end_with=[node], teardown_limit_s=1.0))
+'''
+
+
+def test_a_node_process_stuck_in_its_dds_teardown_exits_after_the_limit(tmp_path: Path) -> None:
+    closed = tmp_path / 'closed.txt'
+    started = time.monotonic()
+    result = subprocess.run([sys.executable, '-c', STUCK_TEARDOWN, str(closed)],
+                            capture_output=True, text=True, timeout=60, check=False)
+    # 1 s limit + start-up; the stuck teardown alone would take 60 s.
+    assert time.monotonic() - started < 30
+    assert result.returncode == 3, result.stderr   # the node's own exit code
+    assert 'stuck_in_teardown: DDS teardown did not finish in 1 s' in result.stderr
+    assert 'in destroy_node' in result.stderr     # the stack of where it hung
+    assert closed.read_text() == 'closed'

@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     from wmds_sim.core.schema import ConfigError
-    from wmds_sim.ros_adapter.runner import process_stop_request, spin_nodes
+    from wmds_sim.ros_adapter.runner import TEARDOWN_LIMIT_S, process_stop_request, spin_nodes
 
     stop = process_stop_request()
     rclpy.init(args=['wmds_compose', *ros_args], signal_handler_options=SignalHandlerOptions.NO)
@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     return spin_nodes(list(nodes.values()),
                       end_with=[nodes[name] for name in args.end_with if name in nodes],
-                      stop=stop)
+                      stop=stop, teardown_limit_s=TEARDOWN_LIMIT_S)
 
 
 if __name__ == '__main__':

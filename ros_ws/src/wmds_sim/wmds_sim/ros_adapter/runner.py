@@ -15,6 +15,7 @@ import json
 import os
 import signal
 import sys
+import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -153,9 +154,32 @@ def _drain(executor: SingleThreadedExecutor, nodes: Sequence[Node], stop: StopRe
             last, quiet_since = now, time.monotonic()
 
 
+#: A node process whose DDS teardown (destroying its nodes and its participant, after every
+#: ``close()`` ran) takes longer than this exits without it. Normal teardown takes milliseconds;
+#: with Fast DDS 2.14 it can hang for good when other participants leave at the same moment:
+#: gdb of a node that ignored SIGINT and SIGTERM showed rmw_fastrtps's ``set_listener(nullptr)``
+#: (an unbounded wait for the participant's discovery callbacks to end) reading the clock, not
+#: asleep, while the one callback running was blocked on a mutex (docs/node-graph.md, A node
+#: dies). Below the launcher's 10 s SIGINT grace, after the 3 s drain limit.
+TEARDOWN_LIMIT_S = 5.0
+
+
+def _abandon_teardown(names: str, limit_s: float, code: int) -> None:
+    print(f'{names}: DDS teardown did not finish in {limit_s:g} s; exiting without it '
+          f'(every close() ran). Where it hung:', file=sys.stderr, flush=True)
+    faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 def spin_nodes(nodes: Sequence[Node], *, end_with: Sequence[Node] = (),
-               stop: StopRequest | None = None) -> int:
-    """Spin ``nodes`` on one executor until ``end_with`` completes or a stop is requested."""
+               stop: StopRequest | None = None, teardown_limit_s: float | None = None) -> int:
+    """Spin ``nodes`` on one executor until ``end_with`` completes or a stop is requested.
+
+    With ``teardown_limit_s`` (node processes only: it ends the process) a teardown that takes
+    longer ends the process with the nodes' exit code (:data:`TEARDOWN_LIMIT_S`).
+    """
     stop = stop if stop is not None else StopRequest()
     executor = SingleThreadedExecutor()
     for node in nodes:
@@ -171,14 +195,25 @@ def spin_nodes(nodes: Sequence[Node], *, end_with: Sequence[Node] = (),
     finally:
         _drain(executor, nodes, stop)
         codes = [int(getattr(node, 'exit_code', 0)) for node in nodes]
+        code = next((code for code in codes if code), 0)
         for node in nodes:
             close = getattr(node, 'close', None)
             if close is not None:
                 close()
+        watchdog = None
+        if teardown_limit_s is not None:
+            names = ', '.join(node.get_name() for node in nodes)
+            watchdog = threading.Timer(teardown_limit_s, _abandon_teardown,
+                                       args=(names, teardown_limit_s, code))
+            watchdog.daemon = True
+            watchdog.start()
+        for node in nodes:
             node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown()
-    return next((code for code in codes if code), 0)
+        if watchdog is not None:
+            watchdog.cancel()
+    return code
 
 
 PROFILE_ENV = 'WMDS_PROFILE_DIR'
@@ -214,4 +249,5 @@ def main_for(node_class: type[Node], default_name: str, args: Sequence[str] | No
         print(f'ERROR: {default_name}: invalid configuration: {err}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    return _profiled(lambda: spin_nodes([node], end_with=[node], stop=stop), node.get_name())
+    return _profiled(lambda: spin_nodes([node], end_with=[node], stop=stop,
+                                        teardown_limit_s=TEARDOWN_LIMIT_S), node.get_name())
