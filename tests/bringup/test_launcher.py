@@ -103,6 +103,7 @@ def test_sigterm_makes_a_node_write_its_stacks_and_still_stop_cleanly(tmp_path: 
         [sys.executable, '-m', 'wmds_fixture_nodes.nodes.listener', '--ros-args', '-p',
          f'out_file:={out_file}'], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True)
+
     def has_a_participant() -> bool:   # created after main_for installed the handlers
         try:
             return any((task / 'comm').read_text().startswith('dds.')

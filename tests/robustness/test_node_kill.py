@@ -30,8 +30,8 @@ import yaml
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 rclpy = pytest.importorskip('rclpy')
 
-from rclpy.context import Context  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from support.graph_runs import (  # noqa: E402
@@ -98,7 +98,7 @@ class GraphWatch:
     def __init__(self) -> None:
         self.context = Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node('kill_test_clock', context=self.context)
+        self.node = rclpy.create_node('kill_test_watch', context=self.context)
         self.node.create_subscription(Clock, '/clock', self._on_clock, qos_profile('clock'))
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                       qos_profile('status'))
