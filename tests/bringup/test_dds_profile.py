@@ -37,7 +37,7 @@ RESUME_AFTER_END_S = 0.3
 CONTROL_ATTEMPTS = 4
 #: Repairs slower than this did not come from the 20 ms heartbeat. Measured over UDP: with it
 #: 0.29-0.30 s on an idle machine (each round of resends, heartbeat-started, overflows the
-#: buffer again: some ten rounds for these ~2700 samples), 1.5 s with a kill test's graph on the
+#: buffer again: several rounds for these ~2700 samples), 1.5 s with a kill test's graph on the
 #: same two cores; with the 10 s control 5.4-5.8 s. A graph's losses are a few samples: one round.
 SLOW_REPAIR_S = 2.0
 
@@ -52,8 +52,9 @@ def repair_delay_s(environment: dict[str, str]) -> float:
     try:
         assert reader.stdout.readline().startswith('FIRST')
         time.sleep(0.3)
-        # The rest of the 3 s burst at 1 kHz: about ten times what the reader's 208 kB UDP
-        # socket buffer (kernel default) holds, and six times a shared-memory port's 512.
+        # The rest of the 3 s burst at 1 kHz: far more than the reader's 208 kB UDP socket
+        # buffer (kernel default) holds - `ss` counted ~2000 datagrams dropped 1.5 s into the
+        # stall - and five times a shared-memory port's 512 descriptors.
         os.kill(reader.pid, signal.SIGSTOP)
         assert writer.stdout.readline().startswith('END')
         time.sleep(RESUME_AFTER_END_S)

@@ -150,7 +150,7 @@ def test_a_broken_node_set_is_rejected_with_the_key(tmp_path: Path) -> None:
 
 
 STUCK_TEARDOWN = '''
-import sys, time
+import re, sys
 from pathlib import Path
 import rclpy
 from rclpy.node import Node
@@ -161,13 +161,14 @@ class StuckInTeardown(Node):
     def __init__(self):
         super().__init__('stuck_in_teardown')
         self.run_complete = True
-        self.exit_code = 3
 
     def close(self):
         Path(sys.argv[1]).write_text('closed')
 
     def destroy_node(self):
-        time.sleep(60)
+        # A C call that holds the GIL for minutes, as the hung DDS teardown does: catastrophic
+        # backtracking in the regular-expression engine.
+        re.match(r'(a+)+$', 'a' * 40 + 'b')
 
 
 rclpy.init()
@@ -180,10 +181,10 @@ def test_a_node_process_stuck_in_its_dds_teardown_exits_after_the_limit(tmp_path
     closed = tmp_path / 'closed.txt'
     started = time.monotonic()
     result = subprocess.run([sys.executable, '-c', STUCK_TEARDOWN, str(closed)],
-                            capture_output=True, text=True, timeout=60, check=False)
-    # 1 s limit + start-up; the stuck teardown alone would take 60 s.
+                            capture_output=True, text=True, timeout=120, check=False)
+    # 1 s limit + start-up; the stuck teardown alone would take far longer.
     assert time.monotonic() - started < 30
-    assert result.returncode == 3, result.stderr   # the node's own exit code
-    assert 'stuck_in_teardown: DDS teardown did not finish in 1 s' in result.stderr
+    assert result.returncode == 1, result.stderr
+    assert 'closed; DDS teardown (limit 1 s)' in result.stderr
     assert 'in destroy_node' in result.stderr     # the stack of where it hung
     assert closed.read_text() == 'closed'

@@ -15,7 +15,6 @@ import json
 import os
 import signal
 import sys
-import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -155,22 +154,15 @@ def _drain(executor: SingleThreadedExecutor, nodes: Sequence[Node], stop: StopRe
 
 
 #: A node process whose DDS teardown (destroying its nodes and its participant, after every
-#: ``close()`` ran) takes longer than this exits without it. Normal teardown takes milliseconds;
-#: with Fast DDS 2.14 it can hang for good when other participants leave at the same moment:
-#: gdb of a node that ignored SIGINT and SIGTERM showed rmw_fastrtps's ``set_listener(nullptr)``
-#: (an unbounded wait for the participant's discovery callbacks to end) reading the clock, not
-#: asleep, while the one callback running was blocked on a mutex (docs/node-graph.md, A node
-#: dies). Below the launcher's 10 s SIGINT grace, after the 3 s drain limit.
+#: ``close()`` ran) takes longer than this writes every thread's stack and exits with status 1.
+#: Normal teardown takes milliseconds; with Fast DDS 2.14 it can hang for good when other
+#: participants leave at the same moment: gdb of a node that ignored SIGINT and SIGTERM showed
+#: rmw_fastrtps's ``set_listener(nullptr)`` (an unbounded wait for the participant's discovery
+#: callbacks to end) reading the clock, not asleep, while the one callback running was blocked
+#: on a mutex (docs/node-graph.md, A node dies). The hung call holds the GIL, so only
+#: faulthandler's own watchdog thread can act. Below the launcher's 10 s SIGINT grace, after the
+#: 3 s drain limit.
 TEARDOWN_LIMIT_S = 5.0
-
-
-def _abandon_teardown(names: str, limit_s: float, code: int) -> None:
-    print(f'{names}: DDS teardown did not finish in {limit_s:g} s; exiting without it '
-          f'(every close() ran). Where it hung:', file=sys.stderr, flush=True)
-    faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
 
 
 def spin_nodes(nodes: Sequence[Node], *, end_with: Sequence[Node] = (),
@@ -178,7 +170,7 @@ def spin_nodes(nodes: Sequence[Node], *, end_with: Sequence[Node] = (),
     """Spin ``nodes`` on one executor until ``end_with`` completes or a stop is requested.
 
     With ``teardown_limit_s`` (node processes only: it ends the process) a teardown that takes
-    longer ends the process with the nodes' exit code (:data:`TEARDOWN_LIMIT_S`).
+    longer ends the process with status 1 after writing where it hung (:data:`TEARDOWN_LIMIT_S`).
     """
     stop = stop if stop is not None else StopRequest()
     executor = SingleThreadedExecutor()
@@ -200,19 +192,16 @@ def spin_nodes(nodes: Sequence[Node], *, end_with: Sequence[Node] = (),
             close = getattr(node, 'close', None)
             if close is not None:
                 close()
-        watchdog = None
         if teardown_limit_s is not None:
-            names = ', '.join(node.get_name() for node in nodes)
-            watchdog = threading.Timer(teardown_limit_s, _abandon_teardown,
-                                       args=(names, teardown_limit_s, code))
-            watchdog.daemon = True
-            watchdog.start()
+            print(f'closed; DDS teardown (limit {teardown_limit_s:g} s)', file=sys.stderr,
+                  flush=True)
+            faulthandler.dump_traceback_later(teardown_limit_s, exit=True, file=sys.stderr)
         for node in nodes:
             node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown()
-        if watchdog is not None:
-            watchdog.cancel()
+        if teardown_limit_s is not None:
+            faulthandler.cancel_dump_traceback_later()
     return code
 
 
