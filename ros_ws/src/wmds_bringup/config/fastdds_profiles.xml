@@ -9,8 +9,8 @@
   mutex that does not survive its owner. A reader killed while its receive thread held it
   (SIGKILL, a crash) leaves every writer that sends to it waiting for that lock: a node of the
   graph then sat in publish() through the launcher's SIGINT and SIGTERM grace periods and was
-  killed too. builtinTransports applies with
-  ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (no shared-memory transport at all); with LOCALHOST,
+  killed too. builtinTransports applies with ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (no
+  shared-memory transport at all); with LOCALHOST,
   rmw_fastrtps installs its own shared-memory and UDP transports, and the default unicast
   locator makes these participants' readers announce UDP only (any address: the same file
   serves a graph spread over machines).

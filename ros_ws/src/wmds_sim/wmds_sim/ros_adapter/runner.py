@@ -186,8 +186,7 @@ def spin_nodes(nodes: Sequence[Node], *, end_with: Sequence[Node] = (),
         pass
     finally:
         _drain(executor, nodes, stop)
-        codes = [int(getattr(node, 'exit_code', 0)) for node in nodes]
-        code = next((code for code in codes if code), 0)
+        code = next((int(node.exit_code) for node in nodes if getattr(node, 'exit_code', 0)), 0)
         for node in nodes:
             close = getattr(node, 'close', None)
             if close is not None:
