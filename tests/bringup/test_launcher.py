@@ -18,10 +18,10 @@ pytest.importorskip('rclpy')
 FIXTURES = Path(__file__).resolve().parents[1] / 'fixtures'
 
 
-def nodeset(tmp_path: Path, nodes: dict, end_with: list[str]) -> Path:
+def nodeset(tmp_path: Path, nodes: dict, end_with: list[str], **groups: list[str]) -> Path:
     path = tmp_path / 'graph.yaml'
-    path.write_text(yaml.safe_dump({'schema_version': 1, 'nodes': nodes, 'end_with': end_with},
-                                   sort_keys=False))
+    path.write_text(yaml.safe_dump({'schema_version': 1, 'nodes': nodes, 'end_with': end_with,
+                                    **groups}, sort_keys=False))
     return path
 
 
@@ -139,6 +139,76 @@ def test_sigint_shuts_everything_down_cleanly(tmp_path: Path) -> None:
     assert process.returncode == 0, output
     assert 'received SIGINT: shutting down' in output
     assert (tmp_path / 'count.txt').exists()
+
+
+def test_nodes_are_stopped_one_after_another_and_the_stop_last_ones_at_the_end(
+        tmp_path: Path) -> None:
+    # One at a time, so that no participant leaves while another one is torn down (the Fast DDS
+    # teardown hang, TEARDOWN_LIMIT_S in wmds_sim.ros_adapter.runner).
+    close_log = tmp_path / 'close.log'
+
+    def slow_closer(name: str) -> dict:
+        return {'package': 'wmds_fixture_nodes', 'executable': 'listener',
+                'parameters': {'out_file': str(tmp_path / f'{name}.txt'),
+                               'close_log': str(close_log), 'close_s': 0.5}}
+
+    path = nodeset(tmp_path, {
+        'finisher': {'package': 'wmds_fixture_nodes', 'executable': 'finisher',
+                     'parameters': {'ticks': 20}},
+        'first': slow_closer('first'), 'keeper': slow_closer('keeper'),
+        'second': slow_closer('second'),
+    }, ['finisher'], stop_last=['keeper'])
+    result = launch(path, tmp_path / 'run')
+    assert result.returncode == 0, result.stderr
+    closes = [line.split() for line in close_log.read_text().splitlines()]
+    assert [name for name, _, _ in closes] == ['first', 'second', 'keeper']
+    # Each close() began only after the one before had ended: with the old simultaneous
+    # SIGINT the three 0.5 s closes overlapped.
+    for (_, _, previous_end), (name, start, _) in zip(closes, closes[1:]):
+        assert float(start) > float(previous_end), (name, closes)
+
+
+@pytest.mark.parametrize('stopped_by', ['its own end', 'the shutdown'])
+def test_a_node_that_closed_and_then_hung_in_its_dds_teardown_did_its_work(
+        tmp_path: Path, stopped_by: str) -> None:
+    hanger = {'package': 'wmds_fixture_nodes', 'executable': 'teardown_failer',
+              'parameters': {'failure': 'hang'}}
+    if stopped_by == 'its own end':
+        nodes, end_with = {'hanger': hanger}, ['hanger']
+    else:
+        hanger['parameters']['ticks'] = 100_000
+        nodes = {'finisher': {'package': 'wmds_fixture_nodes', 'executable': 'finisher',
+                              'parameters': {'ticks': 20}}, 'hanger': hanger}
+        end_with = ['finisher']
+    nodes['listener'] = {'package': 'wmds_fixture_nodes', 'executable': 'listener',
+                         'parameters': {'out_file': str(tmp_path / 'count.txt')}}
+    result = launch(nodeset(tmp_path, nodes, end_with), tmp_path / 'run')
+    assert result.returncode == 0, result.stderr
+    assert 'all nodes ended cleanly; DDS teardown cut short after close: hanger' \
+        in result.stderr
+    log = (tmp_path / 'run' / 'logs' / 'hanger.log').read_text()
+    assert 'in destroy_node' in log     # the stack of where it hung, from the teardown limit
+    assert (tmp_path / 'count.txt').exists()   # the others were stopped as usual
+
+
+@pytest.mark.parametrize(('failure', 'where'), [('raise', 'destroy_node'),
+                                               ('crash', 'a callback')])
+def test_a_python_error_in_a_node_is_a_failure_even_after_its_teardown(
+        tmp_path: Path, failure: str, where: str) -> None:
+    # Exit status 1 as from the teardown limit, but no closed marker: the node did not do its
+    # work (a callback raised), or its teardown has a defect of its own.
+    path = nodeset(tmp_path, {
+        'finisher': {'package': 'wmds_fixture_nodes', 'executable': 'finisher',
+                     'parameters': {'ticks': 20}},
+        'breaker': {'package': 'wmds_fixture_nodes', 'executable': 'teardown_failer',
+                    'parameters': {'failure': failure, 'ticks': 100_000}},
+    }, ['finisher'])
+    result = launch(path, tmp_path / 'run')
+    assert result.returncode == 11, result.stderr
+    assert 'breaker: exit status 1' in result.stderr
+    assert 'cut short' not in result.stderr
+    assert f'failing in {where} as asked' in \
+        (tmp_path / 'run' / 'logs' / 'breaker.log').read_text()
 
 
 def test_a_broken_node_set_is_rejected_with_the_key(tmp_path: Path) -> None:

@@ -15,9 +15,15 @@ Supervision rules:
   themselves and go to their safe states). So does a node outside ``end_with`` that ends with
   status 0 before the run is over (``node <name> ended before the run did``): every such node
   runs until it is shut down, so the run is incomplete.
-- When a node listed in ``end_with`` exits with status 0, or on SIGINT/SIGTERM, every remaining
-  node gets SIGINT, then SIGTERM after ``shutdown_timeout_s``, then SIGKILL; the nodes listed in
-  ``stop_last`` (the recorder) only once all the others have ended.
+- When a node listed in ``end_with`` exits with status 0, or on SIGINT/SIGTERM, the remaining
+  nodes are stopped one after another, in the node set's order and those listed in
+  ``stop_last`` (the recorder) at the end: SIGINT, then SIGTERM after ``shutdown_timeout_s``,
+  then SIGKILL, and the next node once this one has ended. One at a time because Fast DDS can
+  hang in a participant's teardown while another participant leaves (``TEARDOWN_LIMIT_S`` in
+  ``wmds_sim.ros_adapter.runner``).
+- A node process that closed its outputs (it wrote its closed marker ``<run_dir>/closed/<node>``)
+  and then exited with status 1, its DDS teardown cut short by that limit, did its work: the
+  summary names it, but it is not a failure.
 - When a node listed in ``end_with`` dies (the plant: the run can never reach its end), the
   others keep running for ``end_node_failure_grace_s`` so they report the stale input and the
   hexapod controller ramps to neutral, then they are shut down as above.
@@ -32,17 +38,19 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from wmds_sim.core.resources import package_path
+from wmds_sim.core.run import CLOSED_MARKER_ENV
 from wmds_sim.core.schema import ConfigError, load_yaml
 
 __all__ = [
@@ -67,6 +75,12 @@ DDS_PROFILES_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 #: hexapod controller's lockstep ramp to neutral (it starts 2 x plant.lockstep_timeout_s after
 #: the last sample; see docs/node-graph.md#faults-and-bad-input).
 END_NODE_FAILURE_GRACE_S = 5.0
+#: Wall time between one node's exit and the next node's SIGINT in a shutdown: the remaining
+#: participants handle the leaver's discovery messages (milliseconds) before the next one leaves.
+SHUTDOWN_SETTLE_S = 0.1
+#: The exit status of a node process whose DDS teardown ran into its time limit
+#: (``faulthandler.dump_traceback_later(exit=True)`` ends the process with ``_exit(1)``).
+TEARDOWN_CUT_SHORT_STATUS = 1
 _NODESET_KEYS = {'schema_version', 'description', 'nodes', 'end_with', 'start_last',
                  'stop_last'}
 _NODE_KEYS = {'package', 'executable', 'sections', 'parameters'}
@@ -101,6 +115,8 @@ class LaunchResult:
     statuses: Mapping[str, int | None]
     failed: tuple[str, ...]
     summary: str
+    #: Processes that closed their outputs, then had their DDS teardown cut short (not failed).
+    teardown_cut_short: tuple[str, ...] = ()
 
 
 def nodeset_path(name_or_path: str) -> Path:
@@ -250,12 +266,17 @@ def dds_profiles_path() -> Path:
 
 
 def _start(name: str, command: list[str], processes: dict[str, subprocess.Popen[bytes]],
-           log_files: dict[str, Any], logs: Path, environment: Mapping[str, str],
+           log_files: dict[str, Any], run_dir: Path, environment: Mapping[str, str],
            report: Callable[[str], None]) -> None:
-    log_files[name] = (logs / f'{name}.log').open('wb')
+    log_files[name] = (run_dir / 'logs' / f'{name}.log').open('wb')
+    process_environment = {**environment, CLOSED_MARKER_ENV: str(_closed_marker(run_dir, name))}
     processes[name] = subprocess.Popen(command, stdout=log_files[name], stderr=subprocess.STDOUT,
-                                       env=dict(environment), start_new_session=True)
+                                       env=process_environment, start_new_session=True)
     report(f'started {name} (pid {processes[name].pid})')
+
+
+def _closed_marker(run_dir: Path, name: str) -> Path:
+    return run_dir / 'closed' / name
 
 
 def _wait_until_ready(names: list[str], run_dir: Path,
@@ -287,6 +308,8 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
     report = on_event or (lambda line: print(line, file=sys.stderr, flush=True))
     logs = run_dir / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
+    # A marker left by an earlier run in this directory would excuse a failure of this one.
+    shutil.rmtree(run_dir / 'closed', ignore_errors=True)
     environment = node_environment(os.environ if env is None else env)
     if single_process:
         units = {'composed': _compose_command(nodeset, params_files)}
@@ -307,23 +330,29 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
         for name, command in units.items():
             if name in later:
                 continue
-            _start(name, command, processes, log_files, logs, environment, report)
+            _start(name, command, processes, log_files, run_dir, environment, report)
         if later:
             _wait_until_ready([name for name in units if name not in later], run_dir,
                               processes, ready_timeout_s, report)
         for name in later:
-            _start(name, units[name], processes, log_files, logs, environment, report)
+            _start(name, units[name], processes, log_files, run_dir, environment, report)
         reported_dead: set[str] = set()
         end_units = set(nodeset.end_with) if not single_process else {'composed'}
         end_failed_at: float | None = None
+
+        def ended_cleanly(name: str) -> bool:
+            status = processes[name].poll()
+            return status == 0 or (status == TEARDOWN_CUT_SHORT_STATUS
+                                   and _closed_marker(run_dir, name).exists())
+
         while not stop_requested:
             for name, process in processes.items():
                 status = process.poll()
                 if status is not None and name not in reported_dead:
                     reported_dead.add(name)
-                    if status == 0 and name in end_units:
+                    if ended_cleanly(name) and name in end_units:
                         report(f'{name} ended: {_describe_status(status)}')
-                    elif status == 0:
+                    elif ended_cleanly(name):
                         # Every other node runs until it is shut down: one that ends by itself
                         # (a stray SIGTERM) leaves the run incomplete, and in lockstep the
                         # plant then steps once per lockstep timeout.
@@ -336,7 +365,7 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
                             end_failed_at = time.monotonic()
                             report(f'{name} ends the run: shutting down the others in '
                                    f'{end_node_failure_grace_s:g} s')
-            if any(processes[name].poll() == 0 for name in end_units if name in processes):
+            if any(ended_cleanly(name) for name in end_units if name in processes):
                 break
             if len(reported_dead) == len(processes):
                 break
@@ -349,11 +378,10 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
         if stop_requested:
             report(f'received {signal.Signals(stop_requested[0]).name}: shutting down')
         # The recorder (stop_last) must hear the others' last messages before it closes its bag.
-        last = set(nodeset.stop_last) if not single_process else set()
-        _shutdown({name: process for name, process in processes.items() if name not in last},
-                  shutdown_timeout_s, report)
-        _shutdown({name: process for name, process in processes.items() if name in last},
-                  shutdown_timeout_s, report)
+        last = [name for name in nodeset.stop_last if name in processes]
+        _shutdown([(name, processes[name]) for name in units
+                   if name in processes and name not in last]
+                  + [(name, processes[name]) for name in last], shutdown_timeout_s, report)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
@@ -361,39 +389,47 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
             handle.close()
     statuses = {name: process.returncode for name, process in processes.items()}
     order = list(units)
+    cut_short = tuple(name for name in order if statuses[name] == TEARDOWN_CUT_SHORT_STATUS
+                      and _closed_marker(run_dir, name).exists())
+    for name in cut_short:
+        report(f'{name} closed its outputs, then its DDS teardown was cut short at its time '
+               f'limit (stacks in {logs / f"{name}.log"})')
     failed = tuple(died_while_running) + tuple(
-        name for name in order if statuses[name] not in (0,) and name not in died_while_running)
+        name for name in order if statuses[name] != 0 and name not in cut_short
+        and name not in died_while_running)
+    note = f'; DDS teardown cut short after close: {", ".join(cut_short)}' if cut_short else ''
     if not failed:
-        return LaunchResult(0, statuses, (), 'all nodes ended cleanly')
+        where = f' (logs in {logs})' if cut_short else ''
+        return LaunchResult(0, statuses, (), f'all nodes ended cleanly{note}{where}', cut_short)
     first = failed[0]
     index = order.index(first)
     summary = '; '.join(f'{name}: {_describe_status(statuses[name])}' for name in failed)
     if statuses[first] is not None and statuses[first] < 0:
         head = f'node {first} died ({_death_cause(statuses[first])})'
-    elif statuses[first] == 0:
+    elif statuses[first] == 0 or first in cut_short:
         head = f'node {first} ended before the run did'
     else:
         head = f'node {first} failed'
     return LaunchResult(FAILED_NODE_EXIT_BASE + index, statuses, failed,
-                        f'{head} ({summary}); logs in {logs}')
+                        f'{head} ({summary}){note}; logs in {logs}', cut_short)
 
 
-def _shutdown(processes: Mapping[str, subprocess.Popen[bytes]], timeout_s: float,
+def _shutdown(processes: Sequence[tuple[str, subprocess.Popen[bytes]]], timeout_s: float,
               report: Callable[[str], None]) -> None:
-    """SIGINT everything still running, then SIGTERM, then SIGKILL."""
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        running = {name: process for name, process in processes.items()
-                   if process.poll() is None}
-        if not running:
-            return
-        for process in running.values():
+    """Stop each process still running in turn: SIGINT, then SIGTERM, then SIGKILL."""
+    for name, process in processes:
+        if process.poll() is not None:
+            continue
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             try:
                 process.send_signal(sig)
             except ProcessLookupError:
                 pass
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline and any(p.poll() is None for p in running.values()):
-            time.sleep(0.05)
-        stubborn = [name for name, process in running.items() if process.poll() is None]
-        if stubborn and sig is not signal.SIGKILL:
-            report(f'{", ".join(stubborn)} did not stop on {sig.name}')
+            deadline = time.monotonic() + timeout_s
+            while time.monotonic() < deadline and process.poll() is None:
+                time.sleep(0.02)
+            if process.poll() is not None:
+                break
+            if sig is not signal.SIGKILL:
+                report(f'{name} did not stop on {sig.name}')
+        time.sleep(SHUTDOWN_SETTLE_S)

@@ -6,7 +6,12 @@ import dataclasses
 
 from wmds_sim.core.schema import param
 
-__all__ = ['RunConfig']
+__all__ = ['CLOSED_MARKER_ENV', 'RunConfig']
+
+#: The file a node process of a launched run writes once every ``close()`` of its nodes has run
+#: (bag, summaries and counts complete), before its DDS teardown; the launcher sets it per
+#: process and uses it to tell a teardown cut short by its time limit from a failed node.
+CLOSED_MARKER_ENV = 'WMDS_CLOSED_MARKER'
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

@@ -25,6 +25,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from wmds_sim.core.run import CLOSED_MARKER_ENV
 from wmds_sim.core.schema import ConfigError
 
 __all__ = ['ExpectedEndpoints', 'StopRequest', 'expected_endpoints', 'main_for', 'mark_ready',
@@ -154,14 +155,16 @@ def _drain(executor: SingleThreadedExecutor, nodes: Sequence[Node], stop: StopRe
 
 
 #: A node process whose DDS teardown (destroying its nodes and its participant, after every
-#: ``close()`` ran) takes longer than this writes every thread's stack and exits with status 1.
-#: Normal teardown takes milliseconds; with Fast DDS 2.14 it can hang for good when other
-#: participants leave at the same moment: gdb of a node that ignored SIGINT and SIGTERM showed
-#: rmw_fastrtps's ``set_listener(nullptr)`` (an unbounded wait for the participant's discovery
-#: callbacks to end) reading the clock, not asleep, while the one callback running was blocked
-#: on a mutex (docs/node-graph.md, A node dies). The hung call holds the GIL, so only
-#: faulthandler's own watchdog thread can act. Below the launcher's 10 s SIGINT grace, after the
-#: 3 s drain limit.
+#: ``close()`` ran and the closed marker was written) takes longer than this writes every
+#: thread's stack and exits with status 1. Normal teardown takes milliseconds. With the Fast DDS
+#: 2.14 of the PyPI wheels it can last for good when a discovery callback is running as the
+#: participant is destroyed (another participant leaving at the same moment): gdb showed
+#: ``set_listener(nullptr)`` busy-waiting on a condition variable with an infinite deadline,
+#: which that toolchain's condition variable (system clock) turns into an immediate timeout, so
+#: the waiter keeps re-taking the mutex the callback needs to finish (Fast DDS issue 6513;
+#: docs/node-graph.md, A node dies). The launcher stops nodes one after another to keep such
+#: callbacks away. The hung call holds the GIL, so only faulthandler's own watchdog thread can
+#: act. Below the launcher's 10 s SIGINT grace, after the 3 s drain limit.
 TEARDOWN_LIMIT_S = 5.0
 
 
@@ -177,13 +180,15 @@ def spin_nodes(nodes: Sequence[Node], *, end_with: Sequence[Node] = (),
     for node in nodes:
         executor.add_node(node)
         mark_ready(node)
+    spun_to_the_end = False
     try:
         while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.1)
             if any(getattr(node, 'run_complete', False) for node in end_with):
                 break
+        spun_to_the_end = True
     except ExternalShutdownException:
-        pass
+        spun_to_the_end = True
     finally:
         _drain(executor, nodes, stop)
         code = next((int(node.exit_code) for node in nodes if getattr(node, 'exit_code', 0)), 0)
@@ -191,17 +196,38 @@ def spin_nodes(nodes: Sequence[Node], *, end_with: Sequence[Node] = (),
             close = getattr(node, 'close', None)
             if close is not None:
                 close()
+        # Only a clean end: a node that raised or ends with an error code has failed, whatever
+        # its teardown does.
+        closed_marker = _mark_closed() if spun_to_the_end and code == 0 else None
         if teardown_limit_s is not None:
             print(f'closed; DDS teardown (limit {teardown_limit_s:g} s)', file=sys.stderr,
                   flush=True)
             faulthandler.dump_traceback_later(teardown_limit_s, exit=True, file=sys.stderr)
-        for node in nodes:
-            node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown()
-        if teardown_limit_s is not None:
-            faulthandler.cancel_dump_traceback_later()
+        try:
+            for node in nodes:
+                node.destroy_node()
+            executor.shutdown()
+            rclpy.try_shutdown()
+        except BaseException:
+            # An error here is a defect of ours, not the known hang: the launcher must count it.
+            if closed_marker is not None:
+                closed_marker.unlink(missing_ok=True)
+            raise
+        finally:
+            if teardown_limit_s is not None:
+                faulthandler.cancel_dump_traceback_later()
     return code
+
+
+def _mark_closed() -> Path | None:
+    """Write the launcher's closed marker (:data:`CLOSED_MARKER_ENV`), if it named one."""
+    name = os.environ.get(CLOSED_MARKER_ENV)
+    if not name:
+        return None
+    marker = Path(name)
+    marker.parent.mkdir(parents=True, exist_ok=True)
+    marker.touch()
+    return marker
 
 
 PROFILE_ENV = 'WMDS_PROFILE_DIR'
