@@ -115,8 +115,6 @@ class LaunchResult:
     statuses: Mapping[str, int | None]
     failed: tuple[str, ...]
     summary: str
-    #: Processes that closed their outputs, then had their DDS teardown cut short (not failed).
-    teardown_cut_short: tuple[str, ...] = ()
 
 
 def nodeset_path(name_or_path: str) -> Path:
@@ -279,6 +277,11 @@ def _closed_marker(run_dir: Path, name: str) -> Path:
     return run_dir / 'closed' / name
 
 
+def _teardown_cut_short(status: int | None, run_dir: Path, name: str) -> bool:
+    """The process closed its outputs, then the teardown limit ended it (not a failure)."""
+    return status == TEARDOWN_CUT_SHORT_STATUS and _closed_marker(run_dir, name).exists()
+
+
 def _wait_until_ready(names: list[str], run_dir: Path,
                       processes: Mapping[str, subprocess.Popen[bytes]], timeout_s: float,
                       report: Callable[[str], None]) -> None:
@@ -342,8 +345,7 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
 
         def ended_cleanly(name: str) -> bool:
             status = processes[name].poll()
-            return status == 0 or (status == TEARDOWN_CUT_SHORT_STATUS
-                                   and _closed_marker(run_dir, name).exists())
+            return status == 0 or _teardown_cut_short(status, run_dir, name)
 
         while not stop_requested:
             for name, process in processes.items():
@@ -389,8 +391,8 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
             handle.close()
     statuses = {name: process.returncode for name, process in processes.items()}
     order = list(units)
-    cut_short = tuple(name for name in order if statuses[name] == TEARDOWN_CUT_SHORT_STATUS
-                      and _closed_marker(run_dir, name).exists())
+    cut_short = tuple(name for name in order
+                      if _teardown_cut_short(statuses[name], run_dir, name))
     for name in cut_short:
         report(f'{name} closed its outputs, then its DDS teardown was cut short at its time '
                f'limit (stacks in {logs / f"{name}.log"})')
@@ -400,7 +402,7 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
     note = f'; DDS teardown cut short after close: {", ".join(cut_short)}' if cut_short else ''
     if not failed:
         where = f' (logs in {logs})' if cut_short else ''
-        return LaunchResult(0, statuses, (), f'all nodes ended cleanly{note}{where}', cut_short)
+        return LaunchResult(0, statuses, (), f'all nodes ended cleanly{note}{where}')
     first = failed[0]
     index = order.index(first)
     summary = '; '.join(f'{name}: {_describe_status(statuses[name])}' for name in failed)
@@ -411,7 +413,7 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
     else:
         head = f'node {first} failed'
     return LaunchResult(FAILED_NODE_EXIT_BASE + index, statuses, failed,
-                        f'{head} ({summary}){note}; logs in {logs}', cut_short)
+                        f'{head} ({summary}){note}; logs in {logs}')
 
 
 def _shutdown(processes: Sequence[tuple[str, subprocess.Popen[bytes]]], timeout_s: float,
