@@ -417,6 +417,3 @@ def test_wmds_simulate_reports_errors(capsys):
     args = _cli(['simulate', '--config', 'no_such_configuration'])
     assert args.func(args) == 1
     assert capsys.readouterr().out.startswith("ERROR: no system configuration 'no_such_")
-    args = _cli(['simulate', '--config', 'default', '--duration', '-1'])
-    assert args.func(args) == 1
-    assert 'ERROR: --duration must be a finite time > 0 s' in capsys.readouterr().out

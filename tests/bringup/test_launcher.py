@@ -53,6 +53,8 @@ def test_the_run_ends_with_its_end_node_and_every_node_shuts_down_cleanly(
     result = launch(chatter(tmp_path), tmp_path / 'run', *extra)
     assert result.returncode == 0, result.stderr
     assert 'all nodes ended cleanly' in result.stderr
+    assert 'interrupted' not in result.stderr
+    assert not (tmp_path / 'run' / 'interrupted').exists()
     # The listener's close() ran: it was shut down, not killed, and it heard the talker.
     assert int((tmp_path / 'count.txt').read_text()) > 0
     logs = sorted(path.name for path in (tmp_path / 'run' / 'logs').iterdir())
@@ -136,9 +138,13 @@ def test_sigint_shuts_everything_down_cleanly(tmp_path: Path) -> None:
     time.sleep(2.0)
     process.send_signal(signal.SIGINT)
     output, _ = process.communicate(timeout=60)
+    # Ctrl-C is how a node set without an end (hw) is stopped: not a failure of wmds launch.
     assert process.returncode == 0, output
     assert 'received SIGINT: shutting down' in output
     assert (tmp_path / 'count.txt').exists()
+    # ... but the run did not reach its end, and says so (wmds run exits 130 for it).
+    assert "interrupted by SIGINT before the run's end; all nodes ended cleanly" in output
+    assert (tmp_path / 'run' / 'interrupted').read_text() == 'SIGINT'
 
 
 def test_nodes_are_stopped_one_after_another_and_the_stop_last_ones_at_the_end(

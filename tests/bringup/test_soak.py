@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import argparse
-
 import pytest
 
-from wmds_bringup import cli_soak
 from wmds_bringup.bench_graph import BenchError, lockstep_timeout_events, lockstep_timeouts
 from wmds_bringup.soak import GROWTH_LIMIT, memory_growth, soak
 
@@ -42,14 +39,6 @@ def test_lockstep_timeouts_are_read_with_their_simulated_time_and_held_inputs(tm
         {'at_s': 12.0, 'holding': ['hexapod/setpoint', 'wheels/command']},
         {'at_s': 1220.457, 'holding': ['hexapod/setpoint']}]
     assert lockstep_timeouts(tmp_path) == 2
-
-
-def test_the_command_rejects_a_duration_that_is_not_positive(capsys):
-    parser = argparse.ArgumentParser()
-    cli_soak.register(parser.add_subparsers())
-    args = parser.parse_args(['soak', '--duration', '0'])
-    assert args.func(args) == 1
-    assert 'ERROR: --duration: expected a time > 0 s, got 0.0' in capsys.readouterr().out
 
 
 @pytest.mark.ros

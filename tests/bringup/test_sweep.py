@@ -396,12 +396,6 @@ def parse(*argv):
 
 @pytest.mark.parametrize(('argv', 'message'), [
     (('--configs', 'nothing'), "ERROR: --configs: no configuration matches 'nothing'"),
-    (('--scalings', '0.7,x'), 'ERROR: --scalings: expected comma-separated numbers'),
-    (('--scalings', '1.5'),
-     r'ERROR: scalings: expected motion-cueing scaling factors in \(0, 1\]'),
-    (('--exceedances', '100'), r'ERROR: --exceedances: expected percentages in \[0, 100\)'),
-    (('--seeds', '0'), 'ERROR: seeds: expected a number of road seeds >= 1'),
-    (('--duration', '-1'), 'ERROR: duration_s: expected a finite time > 0 s'),
     (('--tvv-source', 'total'), 'ERROR: tvv_source: the linear model computes the road-induced'),
 ])
 def test_the_command_reports_bad_arguments_as_errors(argv, message, capsys):

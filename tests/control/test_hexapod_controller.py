@@ -387,3 +387,26 @@ def test_default_construction_runs_the_shipped_design():
     assert all(math.isfinite(v) for v in command.pose)
     # The shipped design (solid, robust) has its compensator pole at the 8.5 Hz MRB zero.
     assert controller._channels['heave'].compensator.order == 2
+
+
+def test_sustained_tilt_coordination_leaves_the_heave_at_rest(synthesis, suspension_designs):
+    # imu/subject is in leveled axes (interface contract): a tilted HTP at rest still measures
+    # f_z = g. Forming the heave against the tilted HTP axis instead (f_z − g·cosφ·cosϑ) reads
+    # +g(1 − cosφ cosϑ) = 0.108 m/s² at 8.5° on both axes as a vertical acceleration, which the
+    # suspension design's loop with the washout (ω² ≈ 0.133 s⁻²) turn into a heave drifting to
+    # the stroke limit (0.10 m here, reached within the 60 s).
+    controller = HexapodController(_config(mode_roll='off', mode_pitch='off'), LIMITS,
+                                   _parameters(suspension_designs))
+    loop = HeaveLoop(synthesis, system='suspension')
+    tilt = math.radians(8.5)
+    heave = np.empty(round(60.0 * RATE))
+    for k in range(heave.size):
+        pose = (0.0, 0.0, loop.position, tilt, tilt, 0.0)
+        velocity = (0.0, 0.0, loop.velocity, 0.0, 0.0, 0.0)
+        command = controller.step(_inputs(k * DT, accel_z=loop.acc, tilt=(tilt, tilt, 0.0, 0.0),
+                                          pose=pose, velocity=velocity), DT)
+        loop.step(command.pose[2], 0.0)
+        heave[k] = command.pose[2]
+    # With nothing moving vertically the loop has no input at all: the set-point stays at rest
+    # to round-off (1 µm is five orders below the 0.10 m stroke the defect ran into).
+    assert np.max(np.abs(heave)) < 1e-6

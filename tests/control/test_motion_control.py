@@ -20,11 +20,14 @@ from wmds_control.core.motion_control import (
     MotionControlGeometry,
     WheelCommands,
     distribute_forces,
+    geometry_for_plant,
     geometry_from_vehicle_params,
     motion_control,
     solve_slip_angle,
     wheel_loads,
 )
+from wmds_sim.core.plant import PlantConfig
+from wmds_sim.core.platform import PlatformConfig
 from wmds_sim.core.schema import ConfigError, from_mapping
 
 MODES = ('fmc', 'emc', 'dmc', 'efmc', 'edmc')
@@ -205,8 +208,8 @@ def test_the_kinematic_steering_angle_points_along_the_wheel_velocity(geometry) 
                               yaw_rate_radps=np.full(n, 0.3))
     positions = geometry.wheel_positions_m
     expected = np.arctan2(0.5 + 0.3 * positions[:, 0], 1.0 - 0.3 * positions[:, 1])
-    # Wheel speeds ≥ 0.9 m/s ≫ v_0 = 0.1 m/s: the force-direction share (v_0/s)⁴ < 2e-4 of
-    # a zero-force target is nil; exact after the rate-limited run-in.
+    # Wheel speeds ≥ 0.9 m/s ≫ u_0 = 5 mm/s: each step closes all but (u_0/s)² < 4e-5 of the
+    # remaining turn, so the angle is exact after the rate-limited run-in.
     np.testing.assert_allclose(commands.steering_angle_rad[-1], expected, atol=1e-12)
 
 
@@ -219,8 +222,9 @@ def test_the_slip_angle_is_added_to_the_kinematic_angle(geometry) -> None:
     force = np.hypot(commands.force_x_n[-1], commands.force_y_n[-1])
     alpha = commands.slip_angle_rad[-1]
     # δ = δ_kin + α with δ_kin = 0; eq. 2.7 with ξ = 90°: |F| sin(90° − α) = c_α α. At
-    # s = 2 m/s the low-speed blend leaves a share (v_0/s)⁴ = 6.25e-6 of the force direction
-    # (−90° modulo π) and of α: errors of 1e-5 rad in δ and 0.01 N in eq. 2.7.
+    # s = 2 m/s the slip fade w = s⁴/(s⁴ + v_0⁴) keeps all but 6.25e-6 of α, and the hold
+    # weight lets (u_0/s)² = 6.25e-6 of the remaining turn stand per step: errors far below
+    # 1e-5 rad in δ and 0.01 N in eq. 2.7.
     np.testing.assert_allclose(commands.steering_angle_rad[-1], alpha, atol=1.1e-5)
     np.testing.assert_allclose(force * np.cos(alpha), 17000.0 * alpha, atol=0.01)
     assert alpha[0] == pytest.approx(0.0235, abs=1e-4)  # ≈ |F|/c_α = 400 N / 17 kN/rad
@@ -265,10 +269,17 @@ def test_a_non_radial_reversal_keeps_the_steering_continuous_and_rate_limited(
     # Never faster than the rate limit (exact clipping; 1e-9 rad/s for rounding).
     assert np.abs(commands.steering_rate_radps).max() <= limit + 1e-9
     assert np.abs(np.diff(angle, axis=0)).max() <= limit * 0.01 + 1e-12
-    if lateral_mps <= 0.05:
-        # Near-singular: the force-direction target keeps the excursion small (< 25°)
-        # instead of the 180° a pure velocity-direction law would steer.
-        assert np.degrees(np.abs(angle).max()) < 25.0
+    # The wheel follows its velocity line (modulo π): once the platform moves back at
+    # ≈ 1 m/s (far off the singular point) the steering is back on the line, rolling backwards.
+    # (An earlier law steered towards the force direction near standstill instead, keeping
+    # the excursion of this unplanned sweep below 25°; with the tyre plant in the loop that
+    # made the wrong support forces worse, max TVV 1.41 against 0.27 m/s² over 180 s of the
+    # flat-floor course, docs/motion.md §3.4. The sweep itself is now planned away upstream by
+    # the cueing's direction-rate limit, tests/control/test_singular_wheel_states.py.)
+    final_line = math.atan2(lateral_mps, 1.0 - 0.5 * 3.99)   # velocity of the last sample
+    kinematic = commands.steering_angle_rad[-1] - commands.slip_angle_rad[-1]
+    error = (kinematic - final_line + 0.5 * math.pi) % math.pi - 0.5 * math.pi
+    np.testing.assert_allclose(error, 0.0, atol=1e-6)
 
 
 def test_the_steering_holds_at_standstill_without_a_demand(geometry) -> None:
@@ -280,12 +291,19 @@ def test_the_steering_holds_at_standstill_without_a_demand(geometry) -> None:
     np.testing.assert_array_equal(commands.steering_rate_radps, 0.0)
 
 
-def test_at_standstill_the_wheels_turn_towards_the_demanded_force(geometry) -> None:
-    controller = MotionControl(geometry, MotionControlConfig(distribution='emc'))
+def test_at_standstill_the_wheels_hold_their_angle_under_a_demand(geometry) -> None:
+    controller = MotionControl(geometry, MotionControlConfig(distribution='emc'),
+                               initial_steering_rad=(0.3, -1.0, 2.0))
     for _ in range(100):
         commands = controller.step(0.0, 1.0, 0.0, 0.01, velocity=(0.0, 0.0, 0.0))
-    # A leftward demand from rest: the wheels align with ±y (rolling either way), rate-limited.
-    np.testing.assert_allclose(np.abs(commands.steering_angle_rad), math.pi / 2.0, atol=1e-9)
+    # A wheel at rest has no kinematic direction: it holds its angle and pushes along it (the
+    # cueing plans the start along the wheels' lines; turning towards the force at standstill
+    # was measured worse, see the reversal test above). The torque carries the force share
+    # along the heading: F·cos(ξ − δ) · r with ξ = 90°.
+    np.testing.assert_array_equal(commands.steering_angle_rad, [0.3, -1.0, 2.0])
+    np.testing.assert_allclose(commands.drive_torque_nm,
+                               1199.0 / 3.0 * np.cos(math.pi / 2.0 - np.array([0.3, -1.0, 2.0]))
+                               * 0.15, rtol=1e-12)
 
 
 def test_streaming_and_whole_record_motion_control_agree(geometry) -> None:
@@ -307,11 +325,13 @@ def test_streaming_and_whole_record_motion_control_agree(geometry) -> None:
 def test_the_geometry_is_built_from_the_vehicle_parameters() -> None:
     params = SimpleNamespace(mass_total_kg=1199.0, inertia_hbp_z_kg_m2=850.0,
                              inertia_htp_z_kg_m2=50.0, wheel_distance_m=1.85,
-                             cg_height_total_m=0.4013, solid_tyre=SimpleNamespace(radius_m=0.15))
-    geometry = geometry_from_vehicle_params(params, cornering_stiffness_n_per_rad=12000.0)
+                             cg_height_total_m=0.4013, static_wheel_load_n=3000.0)
+    platform = PlatformConfig(tyre='solid', wheel_radius_m=0.2, cornering_stiffness_per_load=4.0)
+    geometry = geometry_from_vehicle_params(params, platform)
+    # c_α = (C_α/F_z) · static wheel load: 4/rad · 3000 N.
     assert geometry == MotionControlGeometry(mass_kg=1199.0, yaw_inertia_kg_m2=900.0,
                                              wheel_distance_m=1.85, cg_height_m=0.4013,
-                                             rolling_radius_m=0.15,
+                                             rolling_radius_m=0.2,
                                              cornering_stiffness_n_per_rad=12000.0)
     # Wheel 1 front at ℓ/√3, wheels 2/3 rear-left/right at (−ℓ/(2√3), ±ℓ/2) (digest layout).
     np.testing.assert_allclose(geometry.wheel_positions_m,
@@ -348,7 +368,7 @@ def test_an_invalid_motion_control_section_is_rejected(mapping: dict, match: str
 def test_the_shipped_morpheus_parameters_put_the_emc_limit_at_4_5_mps2() -> None:
     from wmds_sim.core.params import load_vehicle_parameters
 
-    geometry = geometry_from_vehicle_params(load_vehicle_parameters('morpheus'))
+    geometry = geometry_for_plant(PlantConfig(), load_vehicle_parameters('morpheus'))
     forces = distribute_forces(geometry, MotionControlConfig(distribution='emc'),
                                np.array([4.5]), np.array([0.0]), np.zeros(1))
     # morpheus.yaml sets h_tot/ℓ = 0.21692 for exactly this criterion (eq. 8.55, §8.5.2).

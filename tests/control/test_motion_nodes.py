@@ -32,7 +32,8 @@ from wmds_bringup.launcher import NodeSpec, node_parameters  # noqa: E402
 from wmds_control.core.motion_control import (  # noqa: E402
     MotionControl,
     MotionControlConfig,
-    geometry_from_vehicle_params,
+    SingularStates,
+    geometry_for_plant,
 )
 from wmds_control.core.motion_cueing import (  # noqa: E402
     MotionCueing,
@@ -49,6 +50,8 @@ from wmds_control.core.scenario import (  # noqa: E402
 )
 from wmds_control.nodes.motion_cueing import platform_state  # noqa: E402
 from wmds_sim.core.params import load_vehicle_parameters  # noqa: E402
+from wmds_sim.core.plant import PlantConfig  # noqa: E402
+from wmds_sim.core.platform import wheel_positions  # noqa: E402
 from wmds_sim.core.schema import to_mapping  # noqa: E402
 from wmds_sim.ros_adapter.contract import qos_profile  # noqa: E402
 from wmds_sim.ros_adapter.publishers import subscribe  # noqa: E402
@@ -129,12 +132,18 @@ def odom_message(stamp_ns: int, x: float, y: float, yaw: float, vx: float, vy: f
     return message
 
 
+def wheels(config: dict[str, Any]) -> Any:
+    """The wheel contact points the cueing node's direction-rate limit bounds."""
+    return wheel_positions(config['vehicle'].wheel_distance_m)
+
+
 def ideal_platform(config: dict[str, Any]) -> Any:
     """The cueing's own platform model over the stream: what a perfect platform would do."""
     scenario = make_scenario(config['scenario'], seed=SEED)
     demand = [getattr(scenario, name)[:STEPS] for name in (
         'accel_x_mps2', 'accel_y_mps2', 'yaw_rate_radps', 'yaw_accel_radps2')]
-    return motion_cueing(config['motion_cueing'], *demand, PERIOD_NS / 1e9)
+    return motion_cueing(config['motion_cueing'], *demand, PERIOD_NS / 1e9,
+                         wheel_positions_m=wheels(config))
 
 
 def odom_stream(record: Any) -> tuple[list[Odometry], dict[int, Odometry]]:
@@ -289,7 +298,8 @@ def run_chain(tmp_path: Path, run_name: str) -> dict[str, Any]:
     run_dir = tmp_path / run_name
     record = ideal_platform(config)
     stream, used = odom_stream(record)
-    cueing_params = write_params(tmp_path, 'motion_cueing', ('scenario', 'motion_cueing'),
+    cueing_params = write_params(tmp_path, 'motion_cueing',
+                                 ('vehicle', 'scenario', 'motion_cueing'),
                                  config, run_dir)
     control_params = write_params(tmp_path, 'motion_control', ('vehicle', 'motion_control'),
                                   config, run_dir)
@@ -347,7 +357,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, Any]]:
 def offline_cueing(run: dict[str, Any]) -> list[tuple[tuple[float, ...], ...]]:
     config = run['config']
     scenario = make_scenario(config['scenario'], seed=SEED)
-    cueing = MotionCueing(config['motion_cueing'])
+    cueing = MotionCueing(config['motion_cueing'], wheel_positions_m=wheels(config))
     rows = []
     for k in range(STEPS):
         demand = VehicleSample(*demand_at(scenario, k * PERIOD_NS / 1e9))
@@ -361,7 +371,8 @@ def offline_cueing(run: dict[str, Any]) -> list[tuple[tuple[float, ...], ...]]:
 def offline_control(vehicle: Any, config: MotionControlConfig,
                     demands: list[tuple[float, ...]],
                     velocities: list[tuple[float, float, float]]) -> list[tuple[float, ...]]:
-    control = MotionControl(geometry_from_vehicle_params(vehicle), config)
+    # The node takes radius and cornering stiffness from its plant.* parameters (defaults here).
+    control = MotionControl(geometry_for_plant(PlantConfig(), vehicle), config)
     rows = []
     for (ax, ay, _, _, _, yaw_acc), velocity in zip(demands, velocities, strict=True):
         c = control.step(ax, ay, yaw_acc, PERIOD_NS / 1e9, velocity=velocity)
@@ -440,6 +451,31 @@ def test_the_control_node_publishes_what_the_core_computes_from_the_same_inputs(
     assert [payload for _, _, payload in run['received']['wheels/command']] == reference
 
 
+def test_the_control_node_reports_the_singular_wheel_states_of_its_commands(
+        runs: list[dict[str, Any]]) -> None:
+    """/diagnostics carries the core's SingularStates over exactly the published commands."""
+    run = runs[0]
+    config = run['config']['motion_control']
+    demands = [payload for _, _, payload in run['received']['motion/demanded_acceleration']]
+    control = MotionControl(geometry_for_plant(PlantConfig(), run['config']['vehicle']), config)
+    counter = SingularStates(config)
+    for (ax, ay, _, _, _, yaw_acc), k in zip(demands, range(STEPS), strict=True):
+        c = control.step(ax, ay, yaw_acc, PERIOD_NS / 1e9, velocity=twist(run['used'][k]))
+        counter.update(c.steering_rate_radps, c.rolling_speed_mps,
+                       c.drive_torque_nm / control.geometry.rolling_radius_m, PERIOD_NS / 1e9)
+    counts = counter.counts()
+    status = run['diagnostics']['/motion_control: singular wheel states']
+    assert status['steps'] == str(STEPS)
+    assert status['rate limit episodes'] == str(counts['rate_limit_episodes'])
+    assert status['rate limited steps'] == str(counts['rate_limited_steps'])
+    assert status['reversals under force'] == str(counts['reversals_under_force'])
+    # The washout reverses the platform in this stream (scaling 1 in a 3 m circle): something
+    # to count.
+    assert counts['reversals_under_force'] + counts['rate_limited_steps'] > 0
+    assert '/motion_cueing: cueing' in run['diagnostics']
+    assert 'direction rate limited steps' in run['diagnostics']['/motion_cueing: cueing']
+
+
 def test_two_runs_of_one_configuration_publish_bit_identical_outputs(
         runs: list[dict[str, Any]]) -> None:
     first, second = runs
@@ -485,7 +521,7 @@ def test_steering_stays_within_its_rate_limit_through_a_washout_reversal(tmp_pat
     """The front wheel passes 1 cm/s beside standstill and reverses while the platform yaws."""
     config = configs(tmp_path)
     control_config = config['motion_control']
-    front_x = geometry_from_vehicle_params(config['vehicle']).wheel_positions_m[0, 0]
+    front_x = geometry_for_plant(PlantConfig(), config['vehicle']).wheel_positions_m[0, 0]
     count = 200
     dt = PERIOD_NS / 1e9
     t = np.arange(count) * dt
@@ -547,7 +583,8 @@ def test_in_realtime_mode_every_sample_is_processed_at_once_on_its_own_stamp(
     stamps = [base_ns + k * PERIOD_NS + int(jitter[k]) for k in range(count)]
     odom = [odom_message(stamp, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) for stamp in stamps]
     overrides = {'run.time_mode': 'realtime'}
-    cueing_params = write_params(tmp_path, 'motion_cueing', ('scenario', 'motion_cueing'),
+    cueing_params = write_params(tmp_path, 'motion_cueing',
+                                 ('vehicle', 'scenario', 'motion_cueing'),
                                  config, tmp_path / 'run', overrides)
     control_params = write_params(tmp_path, 'motion_control', ('vehicle', 'motion_control'),
                                   config, tmp_path / 'run', overrides)
@@ -567,7 +604,7 @@ def test_in_realtime_mode_every_sample_is_processed_at_once_on_its_own_stamp(
         assert [stamp for stamp, _, _ in plant.received[topic]] == stamps, topic
     # The scenario time is the time since the first sample; each step is one nominal period.
     scenario = make_scenario(config['scenario'], seed=SEED)
-    cueing = MotionCueing(config['motion_cueing'])
+    cueing = MotionCueing(config['motion_cueing'], wheel_positions_m=wheels(config))
     expected = []
     for stamp, message in zip(stamps, odom, strict=True):
         cue = cueing.step(VehicleSample(*demand_at(scenario, (stamp - stamps[0]) / 1e9)),
@@ -581,9 +618,10 @@ def test_in_realtime_mode_every_sample_is_processed_at_once_on_its_own_stamp(
 def test_the_urban_course_of_the_cueing_node_is_seeded_with_run_seed_plus_its_offset(
         tmp_path: Path) -> None:
     config = {'scenario': ScenarioConfig(duration_s=600.0, seed_offset=4),
-              'motion_cueing': MotionCueingConfig()}
-    params = write_params(tmp_path, 'motion_cueing', ('scenario', 'motion_cueing'), config,
-                          tmp_path / 'run')
+              'motion_cueing': MotionCueingConfig(),
+              'vehicle': load_vehicle_parameters('morpheus')}
+    params = write_params(tmp_path, 'motion_cueing', ('vehicle', 'scenario', 'motion_cueing'),
+                          config, tmp_path / 'run')
     process = subprocess.Popen(node_command('motion_cueing', params), stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True)
     try:

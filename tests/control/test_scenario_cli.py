@@ -77,12 +77,3 @@ def test_configuration_errors_are_reported_with_exit_code_1(tmp_path, capsys, ya
     assert capsys.readouterr().out.startswith(match)
 
 
-def test_a_non_positive_duration_override_is_an_error(capsys) -> None:
-    assert _run(['scenario', 'stats', '--duration-s', '0']) == 1
-    assert 'ERROR: --duration-s must be > 0 s, got 0.0 s' in capsys.readouterr().out
-
-
-def test_export_to_an_unwritable_path_is_an_error(tmp_path, capsys) -> None:
-    target = tmp_path / 'missing-dir' / 'x.csv'
-    assert _run(['scenario', 'export', '--out', str(target), '--duration-s', '5']) == 1
-    assert capsys.readouterr().out.startswith(f'ERROR: {target}: cannot write')

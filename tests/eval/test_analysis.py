@@ -4,6 +4,7 @@ and ``wmds analyze``."""
 from __future__ import annotations
 
 import argparse
+import math
 import dataclasses
 import json
 import shutil
@@ -43,6 +44,12 @@ def _analyze(series: dict, config: EvaluationConfig | None = None,
     return analyze(series, config, **kwargs)
 
 
+def _criterion(summary: dict, quantity: str) -> dict:
+    """The one criterion of ``summary`` that judges ``quantity``."""
+    (entry,) = [c for c in summary['criteria'] if c['quantity'] == quantity]
+    return entry
+
+
 def _analyze_cli(argv: list[str]) -> argparse.Namespace:
     from wmds_eval import cli_analyze
 
@@ -73,13 +80,19 @@ def test_analysis_numbers_match_the_core_on_the_same_signals(run_bag: Path,
                                                              synthetic_run) -> None:
     signals = bagio.read_bag(run_bag)
     run = synthetic_run
-    # The fixture publishes the cueing topics with every IMU sample (2 ms), so each IMU sample
-    # uses the reference sample of its own stamp under the lockstep rule.
+    # The fixture publishes the cueing topics with every IMU sample (2 ms). The plant applies a
+    # demand one cueing period after its stamp (the lockstep latency of wheels/command and
+    # motion/tilt), so each IMU sample is compared with the previous sample's demand, the first
+    # one with the neutral default 0.
     result = _analyze(signals.series, source=str(run_bag),
                      reference_period_ns=round(1e9 / run.rate_hz))
     config = EvaluationConfig(sample_rate_hz=run.rate_hz, angular_input='rate')
-    disturbance = run.felt - run.demanded - np.array([0.0, 0.0, GRAVITY_MPS2])
-    direct = evaluate_record(disturbance, run.rates[:, :2] - run.tilt[:, 2:], config)
+
+    def applied(values):
+        return np.concatenate([np.zeros_like(values[:1]), values[:-1]])
+
+    disturbance = run.felt - applied(run.demanded) - np.array([0.0, 0.0, GRAVITY_MPS2])
+    direct = evaluate_record(disturbance, run.rates[:, :2] - applied(run.tilt[:, 2:]), config)
     summary = result.summary['vibration']
     # Same signals, same code path: equal to rounding of the summation order.
     assert summary['max_total_vibration_value_mps2'] == pytest.approx(
@@ -152,7 +165,12 @@ def test_analyze_cli_writes_a_report_and_prints_the_summary(
     args = _analyze_cli([str(run_bag), '--report', str(report), '--json', str(summary_file)])
     assert args.func(args) == 0
     out = capsys.readouterr().out
-    assert 'max TVV' in out and 'online Weber ratio' in out and 'hexapod worst' in out
+    # The answer in words first, then every criterion with its source.
+    assert out.startswith('Floor: not judged')
+    for row in ('superposition max TVV', 'rendering Weber ratio (99 % quantile)',
+                'rendering transient pitch_accel_degps2', 'hexapod '):
+        assert row in out, row
+    assert 'Table 3-1' in out
     for name in ('tvv.png', 'tvv_cdf.png', 'psd.png', 'weber.png', 'hexapod.png'):
         data = (report / name).read_bytes()
         assert data.startswith(PNG_MAGIC) and len(data) > 10_000, name
@@ -191,7 +209,7 @@ def test_analyze_cli_takes_evaluation_hexapod_limits_and_tyre_from_the_system_fi
     summary_file = tmp_path / 's.json'
     args = _analyze_cli([str(short_bag), '--config', str(system), '--json', str(summary_file)])
     assert args.func(args) == 0
-    assert 'tyre Weber ratio (max, pneumatic)' in capsys.readouterr().out
+    assert 'wheel-load Weber ratio (max, pneumatic)' in capsys.readouterr().out
     document = json.loads(summary_file.read_text())
     assert document['vibration']['threshold_mps2'] == 0.5
     assert document['tyre']['a_ref_mps2'] == [2.0]
@@ -285,13 +303,13 @@ def test_the_hexapod_requirements_are_checked_against_the_given_plant_limits(
     assert hexapod['heave_stroke']['limit'] == 0.002
     assert hexapod['heave_stroke']['share_of_limit'] == pytest.approx(2.0, rel=1e-3)
     assert hexapod['pitch_velocity']['limit'] == pytest.approx(np.degrees(0.7), rel=1e-12)
-    assert summary['criteria']['hexapod_within_limits'] is False
+    assert _criterion(summary, 'hexapod')['passed'] is False
     # The plant reported no limit acting (saturation bits 0 in the bag).
     assert {entry['limit_active_share'] for entry in hexapod.values()} == {0.0}
     assert 'hexapod heave reached the stroke limit (end stop): the acceleration peak there ' \
            'includes the end-stop impact' in summary['notes']
     default = _analyze(series).summary
-    assert default['criteria']['hexapod_within_limits'] is True
+    assert _criterion(default, 'hexapod')['passed'] is True
     assert not any('end stop' in note for note in default['notes'])
 
 
@@ -607,3 +625,38 @@ def test_a_bag_directory_without_metadata_is_read_from_its_mcap_file(run_bag: Pa
     assert outcome['table'][0].split() == ['metric', 'value', 'criterion', 'verdict']
     assert f'note: {signals.notes[0]}' in outcome['table']
     assert outcome['summary']['notes'][0] == signals.notes[0]
+
+
+def test_the_rotational_acceleration_keeps_the_cue_band_and_cuts_the_gyro_noise() -> None:
+    from wmds_eval.core.analysis import rotational_acceleration, sensor_noise_floor
+    from wmds_eval.core.weber import transient_exceedances
+    from wmds_sim.core.imu import ImuConfig
+
+    rate_hz, cutoff_hz = 1000.0, 5.0
+    t = np.arange(0.0, 20.0, 1.0 / rate_hz)
+    amplitude = np.radians(2.0)
+    # A 1 Hz rate of 2 °/s: the acceleration is 2π·2 °/s² times the low-pass gain at 1 Hz,
+    # 1/√(1 + (1/5)⁴) = 0.9992 (analog Butterworth; 1e-3 covers the digital warping).
+    cue = rotational_acceleration(np.column_stack([amplitude * np.sin(2 * np.pi * t)] * 2),
+                                  rate_hz, cutoff_hz)
+    settled = cue[round(5 * rate_hz):, 0]
+    assert np.max(np.abs(settled)) == pytest.approx(
+        2 * np.pi * amplitude / math.sqrt(1 + (1 / 5) ** 4), rel=1e-3)
+    # White gyro noise of the shipped density, one sample's σ = density·√fs as the IMU model
+    # draws it: the measured 99 % quantiles equal the analytic floor (200 000 samples: the
+    # quantile's sampling error is ~1 %; 3 % allowed).
+    imu = ImuConfig(accel_bias_sigma=0.0, gyro_bias_sigma=0.0)
+    rng = np.random.default_rng(7)
+    noise = rng.standard_normal((200_000, 2)) * imu.gyro_noise_density * math.sqrt(rate_hz)
+    measured = transient_exceedances(
+        {'roll_rate_radps': noise[:, 0],
+         'roll_accel_radps2': rotational_acceleration(noise, rate_hz, cutoff_hz)[:, 0]},
+        sample_rate_hz=rate_hz).quantile
+    floor = sensor_noise_floor(imu, rate_hz, cutoff_hz)
+    assert measured['roll_rate_degps'] == pytest.approx(floor['roll_rate_degps'], rel=0.03)
+    assert measured['roll_accel_degps2'] == pytest.approx(floor['roll_accel_degps2'], rel=0.03)
+    # A plain central difference of the same noise is ≈ 26 °/s² r.m.s. (four times the 6 °/s²
+    # threshold); behind the 5 Hz low-pass its 99 % quantile is 5 % of the threshold.
+    assert floor['roll_accel_degps2'] < 0.06 * 6.0
+    raw = np.degrees(np.std(np.gradient(noise[:, 0]) * rate_hz))
+    assert raw > 3 * 6.0

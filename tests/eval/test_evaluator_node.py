@@ -316,7 +316,7 @@ def test_the_node_summary_equals_the_offline_analysis_of_the_bag(evaluated: dict
     assert summary['vibration']['threshold_mps2'] == THRESHOLD
     assert summary['vibration']['exceedance_share'] > 0.5
     assert Path(outcome['report']).is_file()
-    assert any(line.startswith('max TVV') for line in outcome['table'])
+    assert any(line.startswith('superposition max TVV') for line in outcome['table'])
 
 
 def test_the_held_slot_uses_the_previous_sample_online_and_offline(evaluated: dict) -> None:
@@ -369,9 +369,10 @@ def test_outputs_come_every_100_ms_of_simulated_time_and_are_finite(evaluated: d
     # The first block ends at 100 ms with 101 samples; evaluated time counts them.
     assert vibration[0].evaluated_time_s == pytest.approx(0.101, abs=1e-12)
     assert vibration[-1].evaluated_time_s == pytest.approx(2.001, abs=1e-12)
-    # At 2 s the intended cue is 0.75 m/s^2 + the slot's offset; the felt one differs by the
-    # 3 Hz sine and the demand/force offset: kappa = delta_a / a_PT stays well below 1.
-    assert weber[-1].a_ref_mps2 == pytest.approx(cue_of_slot(200)[2], rel=1e-12)
+    # At 2 s the intended cue is the one the plant applies then: slot 199's (one cueing period
+    # after its stamp), 0.75 m/s^2 + the slot's offset; the felt one differs by the 3 Hz sine
+    # and the demand/force offset: kappa = delta_a / a_PT stays well below 1.
+    assert weber[-1].a_ref_mps2 == pytest.approx(cue_of_slot(199)[2], rel=1e-12)
     assert 0.0 < weber[-1].kappa < 1.0
     assert weber[-1].direction_threshold_rad == pytest.approx(math.radians(6.0), rel=1e-12)
     assert all(m.total_vibration_value_mps2 > 0.0 for m in vibration)
@@ -433,21 +434,23 @@ def test_lockstep_waits_for_the_cue_and_holds_an_absent_one_after_the_wait(
     try:
         for k in range(100):
             node.imu(k)
-        # No cueing sample yet, the IMU only 99 ms ahead: every step waits.
-        assert node.node.evaluator.samples == 0 and len(node.node._pending) == 100  # noqa: SLF001
+        # No cueing sample yet, the IMU only 99 ms ahead: the first 10 ms run with the neutral
+        # default (the plant applies a cue one 10 ms period after its stamp, so none is applied
+        # before 10 ms; they wait only for the block to end); every later step waits.
+        assert node.node.evaluator.samples == 0 and len(node.node._pending) == 90  # noqa: SLF001
         for k in range(100, 400):
             node.imu(k)
         # 399 ms ahead: the steps more than 200 ms behind the newest IMU sample ran with the
-        # neutral default (the input is absent) and were counted as held.
+        # neutral default (the input is absent) and were counted as held: 10 … 198 ms.
         assert node.node._pending[0].stamp_ns == 199 * IMU_NS  # noqa: SLF001
-        assert node.node.held['motion/tilt'] == 199
-        for slot in range(19, 40):
+        assert node.node.held['motion/tilt'] == 189
+        for slot in range(18, 40):
             node.references(slot)
         # The cue arrived: every waiting step from 199 ms on has its slot's sample now (the
         # evaluator is fed per block, up to the 300 ms boundary).
         assert len(node.node._pending) == 0  # noqa: SLF001
         assert node.node.evaluator.samples == 301
-        assert node.node.held['motion/tilt'] == 199
+        assert node.node.held['motion/tilt'] == 189
     finally:
         summary = node.close()
     assert summary['samples'] == 400

@@ -110,7 +110,24 @@ def test_cue_deviation_of_felt_against_intended_force() -> None:
     assert np.isnan(result.direction_rad[2])  # no cue, no direction
 
 
-def test_transient_thresholds_use_the_unfiltered_peaks() -> None:
+def test_transient_verdict_is_the_99_percent_quantile_with_peak_and_situations_beside() -> None:
+    # §8.8.4.2 judges the urban scenario's transients by their 99 % quantiles and reports the
+    # maxima and the situations apart: two short spikes (0.4 % of the time) fail no verdict.
+    rate = 1000.0
+    t = np.arange(0.0, 10.0, 1.0 / rate)
+    spikes = ((t > 2.0) & (t < 2.02)) | ((t > 2.5) & (t < 2.51)) | ((t > 7.0) & (t < 7.01))
+    signal = np.where(spikes, math.radians(20.0), math.radians(1.0))
+    result = wb.transient_exceedances({'roll_accel_radps2': signal}, sample_rate_hz=rate)
+    assert result.peak['roll_accel_degps2'] == pytest.approx(20.0)
+    assert result.quantile['roll_accel_degps2'] == pytest.approx(1.0)
+    assert result.exceeded['roll_accel_degps2'] is False
+    # The spikes at 2.0 s and 2.5 s are closer than the 1 s gap: one situation; 7.0 s another.
+    # Duration: 2.001–2.509 s (509 samples) plus 9 samples of the third spike.
+    assert result.situations['roll_accel_degps2'] == 2
+    assert result.situation_duration_s['roll_accel_degps2'] == pytest.approx((509 + 9) / rate)
+
+
+def test_transient_thresholds_use_the_unfiltered_signals() -> None:
     t = np.linspace(0.0, 1.0, 1001)
     result = wb.transient_exceedances({
         'z_accel_mps2': 0.1 * np.sin(2 * np.pi * t),

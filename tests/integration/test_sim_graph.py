@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -70,7 +71,7 @@ def test_a_short_run_records_every_contract_topic_at_its_rate(two_runs) -> None:
         assert steps // 100 - 1 <= counts[topic] <= steps // 100 + 1, topic
     assert counts['/run_info'] == 1
     assert summary['messages_not_recorded'] == {}
-    assert summary['analysis']['report'].endswith('index.md')
+    assert summary['analysis']['report'].endswith('report.html')
 
 
 def test_the_bag_has_one_time_axis_the_simulated_one(two_runs) -> None:
@@ -105,6 +106,7 @@ def test_wmds_analyze_reads_the_recorded_bag(two_runs, tmp_path: Path) -> None:
                   '--json', str(tmp_path / 'summary.json'))
     assert result.returncode == 0, result.stderr
     assert (tmp_path / 'report' / 'index.md').exists()
+    assert (tmp_path / 'report' / 'report.html').exists()
     assert json.loads((tmp_path / 'summary.json').read_text())
 
 
@@ -125,3 +127,72 @@ def test_sigint_shuts_the_graph_down_with_a_complete_bag(tmp_path: Path) -> None
     assert info['complete'], info['problems']
     assert info['message_count'] > 0
     assert yaml.safe_load((tmp_path / 'run' / 'bag' / 'metadata.yaml').read_text())
+
+
+STEP_RUN_S = 3.0
+
+
+@pytest.fixture(scope='module')
+def step_run(tmp_path_factory) -> tuple[Path, dict]:
+    """The default configuration on class A driving off with a 2 m/s² step from 0.2 s: the
+    platform moves from the start, so the road under its wheels excites it."""
+    from wmds_bringup.system_config import system_config_path
+
+    root = tmp_path_factory.mktemp('step')
+    document = yaml.safe_load(system_config_path('default').read_text())
+    document['scenario'] = {'kind': 'step', 'step_magnitude_mps2': 2.0, 'step_start_s': 0.2,
+                            'step_rise_s': 0.3, 'step_hold_s': 1.0, 'duration_s': STEP_RUN_S}
+    config = root / 'step.yaml'
+    config.write_text(yaml.safe_dump(document))
+    result = wmds('run', '--config', str(config), '--out', str(root / 'run'), '--json')
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-2000:]
+    return root / 'run', json.loads(result.stdout)
+
+
+def test_the_road_induced_part_agrees_between_the_graph_the_engine_and_the_sweep_model(
+        step_run) -> None:
+    from wmds_bringup.engine import run_offline
+    from wmds_bringup.road_induced import road_under_wheels
+    from wmds_bringup.road_response import road_response
+    from wmds_bringup.system_config import load_system_config
+    from wmds_eval.bagio import read_bag
+
+    run_dir, summary = step_run
+    graph = summary['analysis']['summary']['road_induced']
+    config = load_system_config(run_dir / 'config.yaml')
+    engine = run_offline(config, duration_s=STEP_RUN_S).summary()['road_induced']
+    wheels = read_bag(run_dir / 'bag')['wheels']
+    sweep_model = road_response(config, road=road_under_wheels(
+        config, wheels.stamp_ns, wheels.fields['contact_point_m'][:, :, :2]))
+    # The engine and the graph compute the same trajectory (docs/engine.md); the three feed the
+    # same contact points through the same linear loop, so only the float64 round trip of the
+    # bag's contact points could separate them: far below 1e-6 relative.
+    assert graph['roughness_cm3'] == config['road'].roughness_coefficient_cm3
+    for level, value in graph['tvv_quantiles'].items():
+        assert engine['tvv_quantiles'][level] == pytest.approx(value, rel=1e-6)
+    assert engine['max_tvv_mps2'] == pytest.approx(graph['max_tvv_mps2'], rel=1e-6)
+    assert float(np.max(sweep_model.total_vibration_value_mps2)) == pytest.approx(
+        graph['max_tvv_mps2'], rel=1e-6)
+    assert graph['max_tvv_mps2'] > 1e-3          # class A: a real road part to compare
+
+
+def test_sustained_tilt_coordination_leaves_the_heave_at_rest_in_the_graph(tmp_path) -> None:
+    from wmds_bringup.system_config import system_config_path
+    from wmds_eval.bagio import read_bag
+
+    # A flat floor and a sustained 2 m/s² demand: the cueing holds ≈ 8.2° of pitch for 9 s.
+    # imu/subject is leveled, so nothing in the heave channel may move (the engine gives
+    # 0.3 mm). Forming the heave against the tilted HTP axis instead read g(1 − cos 8.2°) =
+    # 0.1 m/s² as a vertical acceleration and drove the heave 44 mm down within these 10 s.
+    document = yaml.safe_load(system_config_path('default').read_text())
+    document['road'] = {'kind': 'stochastic_2d', 'roughness_cm3': 1e-6}
+    document['scenario'] = {'kind': 'step', 'step_magnitude_mps2': 2.0, 'step_start_s': 0.2,
+                            'step_rise_s': 0.5, 'step_hold_s': 20.0, 'duration_s': 10.0}
+    config = tmp_path / 'tilt.yaml'
+    config.write_text(yaml.safe_dump(document))
+    result = wmds('run', '--config', str(config), '--out', str(tmp_path / 'run'), '--json')
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-2000:]
+    hexapod = read_bag(tmp_path / 'run' / 'bag')['hexapod']
+    pitch = np.degrees(hexapod.fields['orientation_rpy'][:, 1])
+    assert np.max(np.abs(pitch)) > 8.0                  # the tilt coordination did act
+    assert np.max(np.abs(hexapod.fields['position_m'][:, 2])) < 0.005

@@ -201,6 +201,28 @@ def test_the_implied_wheel_unit_cg_height_is_physical(vehicle):
     assert 0.0 < h_w < 2.0 * vehicle.solid_tyre.radius_m + 0.05
 
 
+def test_the_head_sits_0_6_m_above_the_subject_cg_implied_by_section_8_7_4_1(vehicle):
+    # §8.7.4.1: −40 mm of CG height ≈ a drive without the 102.5 kg subject, so the subject's CG
+    # is h_B + 0.04 (m_B − 102.5)/102.5 above the road; the seated head is ≈ 0.6 m above it
+    # (docs/vehicle-model.md §2.7; the anthropometry is good to ≈ ±0.1 m)
+    subject_mass = 102.5
+    subject_cg = (vehicle.cg_height_body_m
+                  + 0.04 * (vehicle.sprung_mass_kg - subject_mass) / subject_mass)
+    assert subject_cg == pytest.approx(0.80, abs=0.005)
+    assert vehicle.subject_height_m - subject_cg == pytest.approx(0.6, abs=0.01)
+    # the stack stays physical: the HBP CG from m_tot h_tot = m_BP h_BP + m_TP h_TP above the
+    # wheel axles, then the hexapod pivot (top joint plane), the HTP CG, the subject CG, the head
+    hbp_cg = ((vehicle.cg_height_total_m * vehicle.mass_total_kg
+               - vehicle.htp_cg_height_m * vehicle.mass_htp_kg) / vehicle.mass_hbp_kg)
+    stack = [vehicle.solid_tyre.radius_m, hbp_cg, vehicle.hexapod_pivot_height_m,
+             vehicle.htp_cg_height_m, subject_cg, vehicle.subject_height_m]
+    assert stack == sorted(stack)
+    # the HTP's mass besides the subject (plate, seat, mock-up) sits above the pivot
+    cockpit_cg = ((vehicle.htp_cg_height_m * vehicle.mass_htp_kg - subject_cg * subject_mass)
+                  / (vehicle.mass_htp_kg - subject_mass))
+    assert vehicle.hexapod_pivot_height_m < cockpit_cg < subject_cg
+
+
 def test_the_wheels_sit_on_an_equilateral_triangle_around_the_cg(vehicle):
     points = np.array(vehicle.wheel_positions_m())
     assert np.allclose(points.mean(axis=0), 0.0, atol=1e-12)

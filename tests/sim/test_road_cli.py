@@ -42,9 +42,11 @@ def test_convert_text_output_names_constant_and_convention(capsys) -> None:
 
 
 def test_convert_rejects_a_negative_depth_gauge(capsys) -> None:
-    code, out = run(['road', 'convert', '--depth-gauge', '-2'], capsys)
-    assert code == 1
-    assert out.startswith('ERROR: rho_mm must be finite and >= 0 mm, got -2.0')
+    # Checked while the arguments are parsed (wmds_sim.cli_args), as --roughness below.
+    with pytest.raises(SystemExit) as stopped:
+        run(['road', 'convert', '--depth-gauge', '-2'], capsys)
+    assert stopped.value.code == 2
+    assert 'argument --depth-gauge: must be >= 0 mm, got -2.0 mm' in capsys.readouterr().err
 
 
 def test_stats_json_reports_the_calibration_quantities(capsys) -> None:
@@ -73,9 +75,12 @@ def test_stats_text_output_lists_psd_waviness_gauge_and_coherence(capsys) -> Non
 
 
 def test_stats_rejects_a_negative_roughness(capsys) -> None:
-    code, out = run(['road', 'stats', '--roughness', '-1'], capsys)
-    assert code == 1
-    assert out.startswith('ERROR: road.roughness_cm3: must be >= 0.0 cm^3, got -1.0')
+    # A command-line value is checked while the arguments are parsed (wmds_sim.cli_args): the
+    # dispatcher prints it as "ERROR: --roughness: ..." (tests/bringup/test_cli_arguments.py).
+    with pytest.raises(SystemExit) as stopped:
+        run(['road', 'stats', '--roughness', '-1'], capsys)
+    assert stopped.value.code == 2
+    assert 'argument --roughness: must be >= 0 cm^3, got -1.0 cm^3' in capsys.readouterr().err
 
 
 def test_stats_rejects_a_zero_roughness(capsys) -> None:

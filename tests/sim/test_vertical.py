@@ -9,12 +9,14 @@ import numpy as np
 import pytest
 
 from wmds_sim.core.linear import (
+    body_rotation_centre_height_m,
     disturbance_tf,
     excitation_pattern,
     manipulation_reaction_tf,
     modes,
 )
 from wmds_sim.core.params import GRAVITY_MPS2, VehicleParams, load_vehicle_parameters
+from wmds_sim.core.suspension import optimal_support_angle_emc_rad
 from wmds_sim.core.vertical import (
     VerticalInputs,
     VerticalModelConfig,
@@ -318,18 +320,123 @@ def test_a_rigid_hexapod_ignores_the_hexapod_inputs(vehicle):
     assert np.allclose(out.body_pose, 0.0, atol=1e-15)
 
 
-def test_the_subject_head_feels_the_tangential_acceleration_of_roll_and_pitch(vehicle):
-    config = VerticalModelConfig(linear=True)
-    n = 800
-    height, rate = _random_road(n, rms_m=1e-4)
+def _kinematic_rotation_centre_m(vehicle: VehicleParams, config: VerticalModelConfig,
+                                 dof: str) -> float:
+    """Rotation centre height from the wheel kinematics, independent of the model's formula.
+
+    A unit roll or pitch of the body strokes wheel i by w_i = −(its body-point rise); with
+    kinematic support the body then moves by −tan ε0 · w_i along the wheel's radial unit vector
+    (the virtual-work kinematics of 8.39), and the tyres, equally stiff, take the mean. A centre
+    at height h moves the road plane by +h per unit pitch (x) and −h per unit roll (y).
+    """
+    if not (config.model == 'suspension' and config.kinematic_support):
+        return 0.0
+    tan_eps = math.tan(vehicle.suspension.support_angle_rad)
+    motion = np.zeros(2)
+    for x, y in vehicle.wheel_positions_m():
+        rise = -x if dof == 'pitch' else y
+        motion += -tan_eps * (-rise) * np.array([x, y]) / math.hypot(x, y)
+    mean = motion / 3.0
+    return float(-mean[0]) if dof == 'pitch' else float(mean[1])
+
+
+@pytest.mark.parametrize('config', [
+    VerticalModelConfig(model='tyre_sprung', linear=True),
+    VerticalModelConfig(model='tyre_sprung'),
+    VerticalModelConfig(model='suspension', linear=True),
+    VerticalModelConfig(model='suspension'),
+    VerticalModelConfig(model='suspension', kinematic_support=False),
+], ids=['tyre_sprung-lin', 'tyre_sprung-nl', 'suspension-lin', 'suspension-nl',
+        'suspension-prismatic-nl'])
+@pytest.mark.parametrize('dof', ['pitch', 'roll'])
+def test_a_body_rotation_accelerates_the_head_by_its_lever_to_the_rotation_centre(
+        vehicle, config, dof):
+    # road pattern at 2 Hz: the body turns with G_DB (analytic), the head 1.40 m above the road
+    # moves horizontally by (h_head − h_centre)·its angular acceleration, +x for pitch, −y for roll
+    frequency, amplitude = 2.0, 1e-4
+    n = 14000
+    t = np.arange(n) * DT
+    omega = 2 * np.pi * frequency
+    pattern = excitation_pattern(dof)
+    height = amplitude * np.sin(omega * t)[:, None] * pattern
+    rate = amplitude * omega * np.cos(omega * t)[:, None] * pattern
     out = build_vertical_model(vehicle, config).simulate(
         record(n, road_height_m=height, road_rate_mps=rate), DT)
-    z_head = vehicle.subject_offset_m[2]
-    # head above the HTP CG: a_x = +z ϑ̈, a_y = −z φ̈ (small angles, no platform acceleration)
+    steady = slice(10000, None)        # slowest mode 1.2 Hz, ζ ≈ 0.1: decayed to < 1e-3 by 10 s
+    basis = np.column_stack([np.sin(omega * t[steady]), np.cos(omega * t[steady])])
+
+    def phasor(signal: np.ndarray) -> complex:
+        sine, cosine = np.linalg.lstsq(basis, signal[steady], rcond=None)[0]
+        return complex(sine, cosine)
+
+    axis = 1 if dof == 'pitch' else 0
+    sign = 1.0 if dof == 'pitch' else -1.0
+    lever = vehicle.subject_height_m - _kinematic_rotation_centre_m(vehicle, config, dof)
+    body = disturbance_tf(vehicle, config, dof, vehicle.static_wheel_load_n)
+    expected = sign * lever * abs(body.freq_response([frequency])[0]) * amplitude
+    head = phasor(out.subject_specific_force_mps2[:, 1 - axis])
+    turn = phasor(out.subject_angular_acceleration_radps2[:, axis])
+    # ZOH of road height and rate at 1 kHz: < 1 % at 2 Hz; the nonlinear tyre at 0.1 mm: ~1e-3
+    assert abs(head) == pytest.approx(abs(expected), rel=0.01)
+    assert head == pytest.approx(sign * lever * turn, rel=1e-6)
+
+
+def test_a_steady_hexapod_tilt_acceleration_moves_the_head_by_its_height_above_the_pivot(
+        vehicle):
+    # a constant hexapod pitch acceleration presses a constant moment on the base, which settles
+    # at a static tilt: the head then feels only the hexapod's own rotation,
+    # (h_head − h_pivot)·ϑ̈_Hex
+    alpha = 0.02
+    n = 12000
+    t = np.arange(1, n + 1) * DT
+    pose = np.zeros((n, 3))
+    velocity = np.zeros((n, 3))
+    acceleration = np.zeros((n, 3))
+    pose[:, 2] = 0.5 * alpha * t ** 2
+    velocity[:, 2] = alpha * t
+    acceleration[:, 2] = alpha
+    for config in (VerticalModelConfig(model='suspension'),
+                   VerticalModelConfig(model='suspension', linear=True)):
+        out = build_vertical_model(vehicle, config).simulate(
+            record(n, hexapod_pose=pose, hexapod_velocity=velocity,
+                   hexapod_acceleration=acceleration), DT)
+        # the base's pitch mode (1.2 Hz, ζ ≈ 0.1) has decayed to < 1e-4 of its start by 12 s
+        assert out.hbp_angular_acceleration_radps2[-1, 1] == pytest.approx(0.0, abs=1e-5 * alpha)
+        assert out.subject_specific_force_mps2[-1, 0] == pytest.approx(
+            (vehicle.subject_height_m - vehicle.hexapod_pivot_height_m) * alpha, rel=1e-4)
+
+
+def test_the_hexapod_turns_the_head_about_its_pivot(vehicle):
+    # the identity of the output map at every sample of a random road and hexapod motion:
+    # ẍ = L_B ϑ̈_B + L_Hex ϑ̈_Hex, ÿ = −L_B φ̈_B − L_Hex φ̈_Hex (small angles, no platform
+    # acceleration), L_Hex the head's height above the hexapod pivot
+    config = VerticalModelConfig(model='suspension', linear=True)
+    n = 800
+    rng = np.random.default_rng(7)
+    height, rate = _random_road(n, rms_m=1e-4)
+    hexapod = rng.normal(0.0, 0.05, (n, 3))
+    model = build_vertical_model(vehicle, config)
+    out = model.simulate(record(n, road_height_m=height, road_rate_mps=rate,
+                                hexapod_acceleration=hexapod), DT)
+    body_lever = vehicle.subject_height_m - _kinematic_rotation_centre_m(vehicle, config, 'pitch')
+    hexapod_lever = vehicle.subject_height_m - vehicle.hexapod_pivot_height_m
+    body = out.hbp_angular_acceleration_radps2
     assert np.allclose(out.subject_specific_force_mps2[:, 0],
-                       z_head * out.subject_angular_acceleration_radps2[:, 1], atol=1e-12)
+                       body_lever * body[:, 1] + hexapod_lever * hexapod[:, 2], atol=1e-12)
     assert np.allclose(out.subject_specific_force_mps2[:, 1],
-                       -z_head * out.subject_angular_acceleration_radps2[:, 0], atol=1e-12)
+                       -body_lever * body[:, 0] - hexapod_lever * hexapod[:, 1], atol=1e-12)
+    # the HTP's own rotation is the sum, so the two levers do differ at the head
+    assert np.allclose(out.subject_angular_acceleration_radps2[:, :2],
+                       body[:, :2] + hexapod[:, 1:], atol=1e-12)
+
+
+def test_the_kinematic_rotation_centre_is_the_body_cg_at_the_ideal_support_angle(vehicle):
+    # ε_opt (8.52) makes the support cancel the inertial pitch moment: the body then pitches
+    # about its own CG, as a 100 % anti-dive axle does
+    ideal = dataclasses.replace(vehicle, suspension=dataclasses.replace(
+        vehicle.suspension, support_angle_rad=optimal_support_angle_emc_rad(vehicle)))
+    centre = body_rotation_centre_height_m(ideal, VerticalModelConfig(model='suspension'))
+    assert centre == pytest.approx(vehicle.cg_height_body_m, rel=1e-12)
 
 
 def test_the_road_response_follows_the_disturbance_tf_in_the_time_domain(vehicle):

@@ -68,8 +68,12 @@ def test_an_unknown_parameter_set_is_reported_as_an_error(capsys):
 
 
 def test_a_negative_wheel_load_is_reported_as_an_error(capsys):
-    assert run(['model', 'modes', '--wheel-load', '-1']) == 1
-    assert 'ERROR: wheel_load_n must be a finite number >= 0 N' in capsys.readouterr().out
+    # Checked while the arguments are parsed (wmds_sim.cli_args); the dispatcher prints it as
+    # "ERROR: --wheel-load: ..." (tests/bringup/test_cli_arguments.py).
+    with pytest.raises(SystemExit) as stopped:
+        run(['model', 'modes', '--wheel-load', '-1'])
+    assert stopped.value.code == 2
+    assert 'argument --wheel-load: must be >= 0 N, got -1.0 N' in capsys.readouterr().err
 
 
 def _shipped():

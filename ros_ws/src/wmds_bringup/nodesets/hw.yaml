@@ -12,7 +12,7 @@ nodes:
   motion_cueing:
     package: wmds_control
     executable: motion_cueing
-    sections: [scenario, motion_cueing]
+    sections: [vehicle, scenario, motion_cueing]
     parameters: {run.time_mode: realtime}
   motion_control:
     package: wmds_control

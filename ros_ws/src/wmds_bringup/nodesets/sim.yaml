@@ -7,7 +7,7 @@ nodes:
     package: wmds_control
     executable: hexapod_controller
     sections: [vehicle, plant, road, hexapod_controller]
-  motion_cueing: {package: wmds_control, executable: motion_cueing, sections: [scenario, motion_cueing]}
+  motion_cueing: {package: wmds_control, executable: motion_cueing, sections: [vehicle, scenario, motion_cueing]}
   motion_control: {package: wmds_control, executable: motion_control, sections: [vehicle, plant, motion_control]}
   evaluator: {package: wmds_eval, executable: evaluator, sections: [evaluation]}
   recorder: {package: wmds_bringup, executable: recorder}

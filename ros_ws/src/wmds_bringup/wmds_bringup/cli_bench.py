@@ -116,12 +116,15 @@ def run_benchmarks(suites: list[str] | None = None) -> dict[str, Any]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    from wmds_sim.cli_args import output_file
+
     parser = subparsers.add_parser(
         'bench', help='measure the speed targets and print ratios (>= 1 meets the target)',
         description=__doc__.splitlines()[0])
     parser.add_argument('--only', action='append', metavar='NAME',
                         help='run only the suites whose name contains NAME (repeatable)')
-    parser.add_argument('--json', type=str, metavar='FILE', help='also write all numbers to FILE')
+    parser.add_argument('--json', type=output_file, metavar='FILE',
+                        help='also write all numbers to FILE')
     parser.set_defaults(func=run_bench)
 
 

@@ -13,21 +13,25 @@ __all__ = ['register', 'run_directory']
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    from wmds_sim.cli_args import new_run_directory, number, output_directory
+
     launch = subparsers.add_parser(
         'launch', help='start a node set (sim, hw, replay, plant-only, or a YAML file)',
         description='Starts every node of a node set in its own process (or all in one with '
                     '--single-process), logs each node to RUN_DIR/logs, and shuts everything '
                     'down cleanly on Ctrl-C/SIGTERM or when the run ends. Exit status 0 if all '
-                    'nodes ended cleanly, else 10 + the index of the first failed node.')
+                    'nodes ended cleanly (also when stopped by Ctrl-C/SIGTERM), else 10 + the '
+                    'index of the first failed node; 2 for a bad command line.')
     launch.add_argument('nodeset', help='node set name or path to a node set YAML')
     launch.add_argument('--config', default='default',
                         help='system configuration name or path (default: %(default)s)')
     launch.add_argument('--single-process', action='store_true',
                         help='compose all nodes in one process on one executor')
-    launch.add_argument('--out', type=Path, help='run directory (default: bags/<time>_<name>)')
+    launch.add_argument('--out', type=new_run_directory, metavar='DIR',
+                        help='run directory, missing or empty (default: bags/<time>_<name>)')
     launch.add_argument('--time-mode', choices=('lockstep', 'realtime'), default=None,
                         help='lockstep simulated time (default for sim) or wall-clock pacing')
-    launch.add_argument('--duration', type=float, default=None,
+    launch.add_argument('--duration', type=number('s', gt=0.0), default=None, metavar='S',
                         help='simulated duration in s (default: the scenario length)')
     launch.set_defaults(func=run_launch)
 
@@ -37,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     'every node of the node set, as wmds launch would pass them.')
     params.add_argument('nodeset')
     params.add_argument('--config', default='default')
-    params.add_argument('--out', type=Path, required=True)
+    params.add_argument('--out', type=output_directory, required=True, metavar='DIR')
     params.add_argument('--time-mode', choices=('lockstep', 'realtime'), default=None)
     params.set_defaults(func=run_params)
 
@@ -49,7 +53,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     info.set_defaults(func=run_bag_info)
     recover = verbs.add_parser('recover', help='rebuild a bag left incomplete by a crash')
     recover.add_argument('bag', type=Path)
-    recover.add_argument('--out', type=Path, help='destination (default: BAG-recovered)')
+    recover.add_argument('--out', type=output_directory, metavar='DIR',
+                         help='destination (default: BAG-recovered)')
     recover.set_defaults(func=run_bag_recover)
     register_check_driver(subparsers)
 
@@ -96,11 +101,15 @@ def prepare_run(nodeset_name: str, config_name: str, out: Path | None, *,
     if run_dir.exists() and any(run_dir.iterdir()) and not allow_existing:
         msg = f'run directory {run_dir} exists and is not empty'
         raise ConfigError(msg)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    if config is not None:
-        (run_dir / 'config.yaml').write_text(config.to_yaml(), encoding='utf-8')
-    common['run.directory'] = str(run_dir)
-    return nodeset, run_dir, write_parameter_files(nodeset, resolved, common, run_dir)
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        if config is not None:
+            (run_dir / 'config.yaml').write_text(config.to_yaml(), encoding='utf-8')
+        common['run.directory'] = str(run_dir)
+        return nodeset, run_dir, write_parameter_files(nodeset, resolved, common, run_dir)
+    except OSError as err:
+        msg = f'{err.filename or run_dir}: cannot write the run directory: {err.strerror}'
+        raise ConfigError(msg) from None
 
 
 def run_launch(args: argparse.Namespace) -> int:
@@ -183,6 +192,8 @@ def run_bag_recover(args: argparse.Namespace) -> int:
 
 
 def register_check_driver(subparsers: argparse._SubParsersAction) -> None:
+    from wmds_sim.cli_args import number
+
     parser = subparsers.add_parser(
         'check-driver', help='check a running graph or a bag against the interface contract',
         description='Checks the topics real drivers must provide (imu/subject, imu/base, '
@@ -191,10 +202,10 @@ def register_check_driver(subparsers: argparse._SubParsersAction) -> None:
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument('bag', nargs='?', type=Path, help='a recorded bag')
     source.add_argument('--live', action='store_true', help='listen to the running graph')
-    parser.add_argument('--duration', type=float, default=5.0,
+    parser.add_argument('--duration', type=number('s', gt=0.0), default=5.0, metavar='S',
                         help='listening time in s with --live (default: %(default)s)')
     parser.add_argument('--namespace', default='', help='namespace of the graph (live)')
-    parser.add_argument('--rate-tolerance', type=float, default=0.1,
+    parser.add_argument('--rate-tolerance', type=number(gt=0.0), default=0.1,
                         help='allowed relative rate deviation (default: %(default)s)')
     parser.add_argument('--json', action='store_true')
     parser.set_defaults(func=run_check_driver)

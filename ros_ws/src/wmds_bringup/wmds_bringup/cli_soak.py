@@ -3,7 +3,7 @@
     wmds soak [--duration S] [--config C] [--json FILE]
 
 Exit status 0 when every criterion holds (:mod:`wmds_bringup.soak`), 2 when one fails, 1 on an
-error.
+error; a bad command line also exits 2, before the graph starts.
 """
 
 from __future__ import annotations
@@ -17,20 +17,22 @@ __all__ = ['register']
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    from wmds_sim.cli_args import number, output_file
+
     parser = subparsers.add_parser(
         'soak', help='run the sim graph over the whole course and check memory growth, lockstep '
-                     'timeouts and losses')
-    parser.add_argument('--duration', type=float, default=2880.0, metavar='S',
+                     'timeouts and losses',
+        epilog='exit status: 0 every criterion holds, 1 an error, 2 a criterion failed (or a bad '
+               'command line, before the graph starts)')
+    parser.add_argument('--duration', type=number('s', gt=0.0), default=2880.0, metavar='S',
                         help='simulated seconds (default 2880: the 48 min course)')
     parser.add_argument('--config', default='default', help='system configuration')
-    parser.add_argument('--json', metavar='FILE', help='also write all numbers to FILE')
+    parser.add_argument('--json', type=output_file, metavar='FILE',
+                        help='also write all numbers to FILE')
     parser.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    if not args.duration > 0.0:
-        print(f'ERROR: --duration: expected a time > 0 s, got {args.duration!r}')
-        return 1
     from .bench_graph import BenchError
     from .soak import soak
 

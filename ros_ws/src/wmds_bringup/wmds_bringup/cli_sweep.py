@@ -12,7 +12,6 @@ same arguments does no engine run.
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 import time
@@ -26,20 +25,23 @@ DEFAULT_CACHE = 'bags/sweep_cache.jsonl'
 
 def register(subparsers: Any) -> None:
     """Add ``sweep`` to an argparse sub-parser collection."""
+    from wmds_sim.cli_args import integer, number, numbers, output_file_with_parents
+
     parser = subparsers.add_parser(
         'sweep', help='acceptable roughness per configuration, scaling and exceedance '
                       '(Table 9-1, digest §9)')
     parser.add_argument('--configs', metavar='PATTERN',
                         help='comma-separated glob patterns of configurations (default: all 12)')
-    parser.add_argument('--scalings', default='0.5,0.7,1', metavar='LIST',
-                        help='motion-cueing scaling factors (default 0.5,0.7,1)')
-    parser.add_argument('--exceedances', default='0,10,50', metavar='LIST',
+    parser.add_argument('--scalings', type=numbers(gt=0.0, le=1.0), default='0.5,0.7,1',
+                        metavar='LIST', help='motion-cueing scaling factors (default 0.5,0.7,1)')
+    parser.add_argument('--exceedances', type=numbers('%', ge=0.0, lt=100.0), default='0,10,50',
+                        metavar='LIST',
                         help='allowed shares of time above 0.015 m/s^2, %% (default 0,10,50)')
-    parser.add_argument('--seeds', type=int, default=5, metavar='N',
+    parser.add_argument('--seeds', type=integer(ge=1), default=5, metavar='N',
                         help='road seeds (road.seed_offset 0..N-1) per point (default 5)')
     parser.add_argument('--quick', action='store_true',
                         help='short scenario (8 s of the urban course) instead of 48 min')
-    parser.add_argument('--duration', type=float, metavar='S',
+    parser.add_argument('--duration', type=number('s', gt=0.0), metavar='S',
                         help='simulated time per run in s (overrides --quick)')
     parser.add_argument('--tvv-source', dest='tvv_source', default='road_induced',
                         choices=('road_induced', 'total'),
@@ -51,16 +53,18 @@ def register(subparsers: Any) -> None:
                              'the road over the whole course, exact in sqrt(Phi), verified '
                              'against the engine on a window; engine: an engine run per Phi '
                              '(nonlinear tyre, limits, brush-tyre platform; slow)')
-    parser.add_argument('--verify-duration', dest='verify_duration', type=float, metavar='S',
+    parser.add_argument('--verify-duration', dest='verify_duration', type=number('s', ge=0.0),
+                        metavar='S',
                         help='linear model: seconds of the course on which the engine verifies '
                              'one acceptable Phi per configuration (default 30, --quick: the '
                              'quick duration; 0: no verification)')
-    parser.add_argument('--jobs', type=int, default=os.cpu_count() or 1, metavar='N',
+    parser.add_argument('--jobs', type=integer(ge=1), default=os.cpu_count() or 1, metavar='N',
                         help='parallel worker processes (default: the number of cores)')
-    parser.add_argument('--cache', default=DEFAULT_CACHE, metavar='FILE',
+    parser.add_argument('--cache', type=_cache_file, default=DEFAULT_CACHE, metavar='FILE',
                         help=f'run cache, JSON lines (default {DEFAULT_CACHE}); "" for none')
-    parser.add_argument('--json', metavar='FILE', help='write every number to FILE')
-    parser.add_argument('--report', metavar='FILE',
+    parser.add_argument('--json', type=output_file_with_parents, metavar='FILE',
+                        help='write every number to FILE')
+    parser.add_argument('--report', type=output_file_with_parents, metavar='FILE',
                         help='write the reproduction report (markdown) to FILE')
     parser.add_argument('--from-json', dest='from_json', metavar='FILE',
                         help='no runs: rebuild the report (--report) and the summary from a '
@@ -70,18 +74,11 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(func=_sweep)
 
 
-def _floats(text: str, what: str) -> list[float]:
-    from .sweep import SweepError
+def _cache_file(text: str) -> Path | str:
+    """The run cache: a writable file, or "" for none."""
+    from wmds_sim.cli_args import output_file_with_parents
 
-    try:
-        values = [float(item) for item in text.split(',') if item.strip()]
-    except ValueError:
-        msg = f'{what}: expected comma-separated numbers, got {text!r}'
-        raise SweepError(msg) from None
-    if not values or not all(math.isfinite(v) for v in values):
-        msg = f'{what}: expected comma-separated finite numbers, got {text!r}'
-        raise SweepError(msg)
-    return values
+    return output_file_with_parents(text) if text else ''
 
 
 def _progress_bar(start: float) -> Any:
@@ -122,14 +119,10 @@ def _sweep(args: Any) -> int:
         return _from_json(args)
     try:
         names = select_configurations(args.configs)
-        scalings = _floats(args.scalings, '--scalings')
-        exceedances = _floats(args.exceedances, '--exceedances')
-        if not all(0.0 <= p < 100.0 for p in exceedances):
-            msg = f'--exceedances: expected percentages in [0, 100), got {args.exceedances!r}'
-            raise SweepError(msg)
         duration = args.duration if args.duration is not None else (
             QUICK_DURATION_S if args.quick else None)
-        tasks = make_tasks(names, scalings, args.seeds, [p / 100.0 for p in exceedances],
+        tasks = make_tasks(names, args.scalings, args.seeds,
+                           [p / 100.0 for p in args.exceedances],
                            duration, args.tvv_source, args.model)
         settings = SearchSettings()
         results = run_sweep(tasks, cache_path=args.cache or None, jobs=args.jobs,
@@ -137,9 +130,6 @@ def _sweep(args: Any) -> int:
         verify = args.verify_duration
         if verify is None:
             verify = QUICK_DURATION_S if args.quick else DEFAULT_VERIFY_DURATION_S
-        if not (math.isfinite(verify) and verify >= 0.0):
-            msg = f'--verify-duration: expected a time >= 0 s, got {verify!r}'
-            raise SweepError(msg)
         verification = []
         if args.model == 'linear' and verify > 0.0:
             points = verification_points(results)
@@ -195,7 +185,9 @@ def _argv(args: Any) -> list[str]:
                         ('--exceedances', args.exceedances), ('--seeds', args.seeds),
                         ('--duration', args.duration), ('--tvv-source', args.tvv_source),
                         ('--model', args.model), ('--verify-duration', args.verify_duration)):
-        if value is not None:
+        if isinstance(value, list):
+            parts.append(f'{flag} {",".join(f"{item:g}" for item in value)}')
+        elif value is not None:
             parts.append(f'{flag} {value}')
     if args.quick:
         parts.append('--quick')

@@ -72,8 +72,9 @@ from wmds_control.core.hexapod_controller import (
 )
 from wmds_control.core.motion_control import (
     MotionControl,
-    geometry_from_vehicle_params,
+    geometry_for_plant,
     motion_control,
+    singular_states,
 )
 from wmds_control.core.motion_cueing import MotionCueing, PlatformState, VehicleSample
 from wmds_control.core.scenario import Scenario, demand_at, make_scenario
@@ -90,7 +91,6 @@ from wmds_sim.core.plant import (
     PlantCommands,
     PlantConfig,
     PlantOutputs,
-    platform_config_for,
 )
 from wmds_sim.core.platform import DemandedMotion, WheelCommands, wheel_positions
 from wmds_sim.core.schema import ConfigError
@@ -200,6 +200,25 @@ class EngineRecord:
     wheel_steering_angle_rad: np.ndarray
     wheel_steering_rate_radps: np.ndarray
     wheel_drive_torque_nm: np.ndarray
+    wheel_rolling_speed_mps: np.ndarray
+    """(J, 3) wheel velocity along the commanded heading (``WheelCommands.rolling_speed_mps``):
+    its sign changes are the wheel reversals the singular-state count looks at"""
+
+    def wheel_contact_series(self, wheel_distance_m: float) -> Series:
+        """The contact points as ``wheels/states`` reports them (odometry grid, 100 Hz): the
+        CG position plus the wheel positions turned by the yaw, as the platform forms them."""
+        rows = np.isin(self.plant_stamp_ns, self.odom_stamp_ns)
+        pose = self.platform_pose[rows]
+        cos_yaw, sin_yaw = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        positions = wheel_positions(wheel_distance_m)
+        contact = np.empty((pose.shape[0], 3, 3))
+        contact[:, :, 0] = (pose[:, 0:1] + positions[None, :, 0] * cos_yaw[:, None]
+                            - positions[None, :, 1] * sin_yaw[:, None])
+        contact[:, :, 1] = (pose[:, 1:2] + positions[None, :, 0] * sin_yaw[:, None]
+                            + positions[None, :, 1] * cos_yaw[:, None])
+        contact[:, :, 2] = 0.0
+        return Series('wheels/states', 'wmds_msgs/msg/WheelStates', self.plant_stamp_ns[rows],
+                      {'contact_point_m': contact})
 
     def series(self, *, wheels: bool = True) -> dict[str, Series]:
         """The record as the analysis reads a bag of the graph (keys of ``wmds_eval.bagio``).
@@ -261,6 +280,8 @@ class EngineResult:
     record: EngineRecord
     analysis: AnalysisResult
     hexapod_saturation_steps: dict[str, int]
+    singular_wheel_states: dict[str, float]
+    """``wmds_control.core.motion_control.singular_states`` of the commanded wheels (§8.8.4.2)"""
     notes: tuple[str, ...] = ()
 
     @property
@@ -321,6 +342,7 @@ class EngineResult:
             'tyre': analysis.get('tyre'),
             'hexapod': {'requirements': analysis.get('hexapod'),
                         'saturation_steps': dict(self.hexapod_saturation_steps)},
+            'motion_control': {'singular_wheel_states': dict(self.singular_wheel_states)},
             'simulator': {
                 'speed_mps': {'max': float(speed.max()), 'mean': float(speed.mean()),
                               'quantiles': _quantiles(speed, levels)},
@@ -328,6 +350,9 @@ class EngineResult:
                                       'quantiles': _quantiles(accel, levels)},
                 'max_distance_from_start_m': float(radius.max()),
             },
+            'road_induced': analysis.get('road_induced'),
+            'rendering': analysis.get('rendering'),
+            'superposition': analysis.get('superposition'),
             'weber_online': analysis.get('weber_online'),
             'transient': analysis.get('transient'),
             'criteria': analysis.get('criteria'),
@@ -466,7 +491,7 @@ class _Recorder:
         self.setpoint_stamp: list[int] = []
         self.setpoint: list[np.ndarray] = []
         self.odom: dict[str, list] = {name: [] for name in (
-            'stamp', 'demand', 'tilt', 'reference', 'steering', 'rate', 'torque')}
+            'stamp', 'demand', 'tilt', 'reference', 'steering', 'rate', 'torque', 'rolling')}
 
     def plant_outputs(self, stamp_ns: int, outputs: PlantOutputs) -> None:
         p = self.plant
@@ -511,7 +536,8 @@ class _Recorder:
             reference_specific_force_mps2=stack(o['reference'], 2),
             wheel_steering_angle_rad=stack(o['steering'], 3),
             wheel_steering_rate_radps=stack(o['rate'], 3),
-            wheel_drive_torque_nm=stack(o['torque'], 3))
+            wheel_drive_torque_nm=stack(o['torque'], 3),
+            wheel_rolling_speed_mps=stack(o['rolling'], 3))
 
 
 def _controller(setup: _Setup) -> HexapodController:
@@ -519,17 +545,30 @@ def _controller(setup: _Setup) -> HexapodController:
 
 
 def _motion_geometry(config: SystemConfig) -> Any:
-    """Motion-control geometry with the rolling radius the platform rolls on (as the node)."""
-    vehicle = config['vehicle']
-    return geometry_from_vehicle_params(
-        vehicle, rolling_radius_m=platform_config_for(config['plant'], vehicle).wheel_radius_m)
+    """Motion-control geometry with the tyre the platform rolls on (as the node)."""
+    return geometry_for_plant(config['plant'], config['vehicle'])
+
+
+def _cueing(config: SystemConfig) -> MotionCueing:
+    """The cueing with the plant's wheels as the points its direction-rate limit bounds."""
+    return MotionCueing(config['motion_cueing'],
+                        wheel_positions_m=wheel_positions(config['vehicle'].wheel_distance_m))
+
+
+def _singular_wheel_states(config: SystemConfig, record: EngineRecord,
+                           setup: _Setup) -> dict[str, float]:
+    """Singular-state counts of the commanded wheels, as the motion_control node counts them."""
+    drive_force = record.wheel_drive_torque_nm / _motion_geometry(config).rolling_radius_m
+    return singular_states(config['motion_control'], record.wheel_steering_rate_radps,
+                           record.wheel_rolling_speed_mps, drive_force,
+                           setup.odom_period_ns / _NS)
 
 
 def _run_per_step(setup: _Setup) -> tuple[EngineRecord, Plant]:
     config = setup.config
     plant = _plant(setup)
     controller = _controller(setup)
-    cueing = MotionCueing(config['motion_cueing'])
+    cueing = _cueing(config)
     control = MotionControl(_motion_geometry(config), config['motion_control'])
     scenario = setup.scenario
     ideal = setup.plant_config.platform.ideal_tracking
@@ -574,6 +613,7 @@ def _run_per_step(setup: _Setup) -> tuple[EngineRecord, Plant]:
             o['steering'].append(commands.steering_angle_rad)
             o['rate'].append(commands.steering_rate_radps)
             o['torque'].append(commands.drive_torque_nm)
+            o['rolling'].append(commands.rolling_speed_mps)
         if stamp % setup.imu_period_ns == 0:
             hexapod = outputs.hexapod
             command = controller.step(ControllerInputs(
@@ -791,7 +831,7 @@ def ideal_trajectory(config: SystemConfig, duration_s: float | None = None) -> I
 
 def _ideal_trajectory(setup: _Setup) -> IdealTrajectory:
     config = setup.config
-    cueing = MotionCueing(config['motion_cueing'])
+    cueing = _cueing(config)
     scenario = setup.scenario
     steps, step_ns = setup.steps, setup.step_ns
     dt = setup.step_s
@@ -967,7 +1007,8 @@ def _run_vectorised(setup: _Setup) -> tuple[EngineRecord | None, Plant | None, s
                                                 for c in cues]),
         wheel_steering_angle_rad=wheels.steering_angle_rad,
         wheel_steering_rate_radps=wheels.steering_rate_radps,
-        wheel_drive_torque_nm=wheels.drive_torque_nm)
+        wheel_drive_torque_nm=wheels.drive_torque_nm,
+        wheel_rolling_speed_mps=wheels.rolling_speed_mps)
     return record, plant, ''
 
 
@@ -1026,13 +1067,21 @@ def run_offline(config: SystemConfig, *, duration_s: float | None = None,
     if np.any(record.wheel_load_n <= 0.0):
         notes.append('a wheel lifted off (load 0) during the run')
     plant_config = setup.plant_config
+    from .road_induced import road_induced_or_reason   # it builds on this module
+
+    road, unavailable = road_induced_or_reason(
+        config, {'wheels': record.wheel_contact_series(config['vehicle'].wheel_distance_m)},
+        simulated=True)
     analysis = analyze(record.series(wheels=tyre_analysis), config['evaluation'],
                        limits=hexapod_limits(plant_config.hexapod),
-                       tyre=plant_config.vertical.tyre, source=f'engine:{config.name}')
+                       tyre=plant_config.vertical.tyre, source=f'engine:{config.name}',
+                       road_induced=road, road_induced_unavailable=unavailable,
+                       imu_config=plant_config.imu_subject)
     wall = time.perf_counter() - start
     return EngineResult(
         name=config.name, seed=config.seed, config_hash=config.hash, path=used,
         fallback_reason=reason if path != 'per_step' else '',
         duration_s=setup.steps * setup.step_ns / _NS, wall_time_s=wall, record=record,
-        analysis=analysis, hexapod_saturation_steps=saturation, notes=tuple(notes))
+        analysis=analysis, hexapod_saturation_steps=saturation,
+        singular_wheel_states=_singular_wheel_states(config, record, setup), notes=tuple(notes))
 

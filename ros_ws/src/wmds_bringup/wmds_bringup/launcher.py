@@ -27,6 +27,11 @@ Supervision rules:
 - When a node listed in ``end_with`` dies (the plant: the run can never reach its end), the
   others keep running for ``end_node_failure_grace_s`` so they report the stale input and the
   hexapod controller ramps to neutral, then they are shut down as above.
+- A SIGINT or SIGTERM before the run's end is an interruption: the launcher writes the signal's
+  name to ``<run_dir>/interrupted`` (the recorder adds it to the bag's run manifest), the
+  summary says ``interrupted by SIGINT before the run's end`` and
+  :attr:`LaunchResult.interrupted_by` names the signal. It does not change the exit status:
+  stopping a node set with Ctrl-C is how a hardware run ends (``wmds run`` makes it 130).
 - Exit status: 0 if every node ended cleanly when it was meant to; otherwise ``10 + index`` (in
   the node set's order) of the node that failed first in time (a node that died while the graph
   ran comes before one that failed during the shutdown it caused), and the summary names it:
@@ -52,6 +57,8 @@ import yaml
 from wmds_sim.core.resources import package_path
 from wmds_sim.core.run import CLOSED_MARKER_ENV
 from wmds_sim.core.schema import ConfigError, load_yaml
+
+from wmds_bringup.recording import INTERRUPTED_MARKER
 
 __all__ = [
     'DDS_PROFILES_ENV',
@@ -115,6 +122,8 @@ class LaunchResult:
     statuses: Mapping[str, int | None]
     failed: tuple[str, ...]
     summary: str
+    #: The signal (``SIGINT``, ``SIGTERM``) that stopped the run before its end, else None.
+    interrupted_by: str | None = None
 
 
 def nodeset_path(name_or_path: str) -> Path:
@@ -311,8 +320,10 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
     report = on_event or (lambda line: print(line, file=sys.stderr, flush=True))
     logs = run_dir / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
-    # A marker left by an earlier run in this directory would excuse a failure of this one.
+    # A marker left by an earlier run in this directory would excuse a failure of this one, or
+    # call this one interrupted.
     shutil.rmtree(run_dir / 'closed', ignore_errors=True)
+    (run_dir / INTERRUPTED_MARKER).unlink(missing_ok=True)
     environment = node_environment(os.environ if env is None else env)
     if single_process:
         units = {'composed': _compose_command(nodeset, params_files)}
@@ -377,8 +388,11 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
             if poll is not None:
                 poll()
             time.sleep(0.1)
-        if stop_requested:
-            report(f'received {signal.Signals(stop_requested[0]).name}: shutting down')
+        interrupted_by = signal.Signals(stop_requested[0]).name if stop_requested else None
+        if interrupted_by is not None:
+            # Before the shutdown: the recorder, stopped last, reads it when it closes the bag.
+            (run_dir / INTERRUPTED_MARKER).write_text(interrupted_by, encoding='utf-8')
+            report(f'received {interrupted_by}: shutting down')
         # The recorder (stop_last) must hear the others' last messages before it closes its bag.
         last = [name for name in nodeset.stop_last if name in processes]
         _shutdown([(name, processes[name]) for name in units
@@ -400,9 +414,12 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
         name for name in order if statuses[name] != 0 and name not in cut_short
         and name not in died_while_running)
     note = f'; DDS teardown cut short after close: {", ".join(cut_short)}' if cut_short else ''
+    stopped = (f"interrupted by {interrupted_by} before the run's end; "
+               if interrupted_by is not None else '')
     if not failed:
         where = f' (logs in {logs})' if cut_short else ''
-        return LaunchResult(0, statuses, (), f'all nodes ended cleanly{note}{where}')
+        return LaunchResult(0, statuses, (), f'{stopped}all nodes ended cleanly{note}{where}',
+                            interrupted_by)
     first = failed[0]
     index = order.index(first)
     summary = '; '.join(f'{name}: {_describe_status(statuses[name])}' for name in failed)
@@ -413,7 +430,7 @@ def launch(nodeset: NodeSet, params_files: Mapping[str, Path], run_dir: Path, *,
     else:
         head = f'node {first} failed'
     return LaunchResult(FAILED_NODE_EXIT_BASE + index, statuses, failed,
-                        f'{head} ({summary}){note}; logs in {logs}')
+                        f'{stopped}{head} ({summary}){note}; logs in {logs}', interrupted_by)
 
 
 def _shutdown(processes: Sequence[tuple[str, subprocess.Popen[bytes]]], timeout_s: float,

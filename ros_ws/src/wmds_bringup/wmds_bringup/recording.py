@@ -10,7 +10,9 @@ A bag is a directory ``<name>/`` holding ``<name>_0.mcap`` and ``metadata.yaml``
 - A metadata record ``rosbag2`` with ``serialized_metadata`` (the bag information of
   ``metadata.yaml``, version 9), written on close, and ``metadata.yaml`` beside the file.
 - wmds adds a metadata record ``wmds_run`` (the run manifest: configuration, its hash, seed,
-  version), written first, so even a recovered bag says what it recorded.
+  version), written first, so even a recovered bag says what it recorded. A run interrupted
+  before its end (the launcher's marker ``<run_dir>/interrupted``) gets the manifest once more on
+  close, with ``interrupted_by: SIGINT``; readers take a name's last record.
 
 Crash safety: the chunk in progress is closed and the file flushed to the kernel at least every
 ``flush_period_s`` of wall time, so after SIGKILL everything up to the last flush is on disk and
@@ -42,6 +44,8 @@ from typing import Any, NamedTuple
 import yaml
 
 __all__ = [
+    'INTERRUPTED_KEY',
+    'INTERRUPTED_MARKER',
     'BagRecorder',
     'BagRecoveryError',
     'BagSummary',
@@ -49,17 +53,29 @@ __all__ = [
     'RecordedTopic',
     'RecoveredBag',
     'bag_info',
+    'interrupted_by',
     'read_manifest',
     'recover_bag',
     'stamp_from_cdr',
 ]
 
 _INFINITE = {'sec': 9223372036, 'nsec': 854775807}
+#: File in a run directory that names the signal which stopped the run before its end (written by
+#: ``wmds_bringup.launcher``).
+INTERRUPTED_MARKER = 'interrupted'
+#: Run-manifest key of that signal's name.
+INTERRUPTED_KEY = 'interrupted_by'
 _LIBRARY = 'wmds recorder (mcap-python)'
 
 
 class BagRecoveryError(Exception):
     """A bag cannot be recovered (not an MCAP file, no complete chunk)."""
+
+
+def interrupted_by(run_dir: Path) -> str | None:
+    """The signal that interrupted the run in ``run_dir`` (``'SIGINT'``), or None."""
+    marker = Path(run_dir) / INTERRUPTED_MARKER
+    return marker.read_text(encoding='utf-8').strip() if marker.exists() else None
 
 
 class RecordedTopic(NamedTuple):
@@ -204,8 +220,9 @@ class BagRecorder:
         self._flush_period_s = flush_period_s
         self._last_flush = time.monotonic()
         self._closed = False
+        self._manifest = dict(manifest or {})
         if manifest:
-            self._writer.add_metadata('wmds_run', dict(manifest))
+            self._writer.add_metadata('wmds_run', dict(self._manifest))
 
     def add_topic(self, topic: str, msgtype: str, qos_profile: Mapping[str, Any], *,
                   definition: bytes | None = None, rihs01: str | None = None) -> int:
@@ -262,11 +279,18 @@ class BagRecorder:
         return {channel.topic: self._counts[channel.channel_id]
                 for channel in self._channels.values()}
 
-    def close(self) -> BagSummary:
-        """Write the rosbag2 metadata record, the summary and ``metadata.yaml``."""
+    def close(self, *, manifest_update: Mapping[str, str] | None = None) -> BagSummary:
+        """Write the rosbag2 metadata record, the summary and ``metadata.yaml``.
+
+        ``manifest_update`` (what only the end of the run knows, such as
+        :data:`INTERRUPTED_KEY`) goes into a second, complete ``wmds_run`` record.
+        """
         if self._closed:
             return self.summary()
         self._closed = True
+        if manifest_update:
+            self._manifest.update(manifest_update)
+            self._writer.add_metadata('wmds_run', dict(self._manifest))
         information = self._bag_information()
         self._writer.add_metadata('rosbag2', {
             'serialized_metadata': yaml.safe_dump(information, sort_keys=False)})

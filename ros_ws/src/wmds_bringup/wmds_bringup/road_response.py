@@ -372,7 +372,7 @@ def road_response(config: SystemConfig, duration_s: float | None = None, *,
                                          'share_of_limit': peak / float(limit[i])}
     loads = outputs[:, 14:17]
     return RoadResponse(
-        name=config.name, roughness_cm3=float(config['road'].roughness_cm3),
+        name=config.name, roughness_cm3=float(config['road'].roughness_coefficient_cm3),
         duration_s=(road.shape[0] - 1) / plant_config.rate_hz, rate_hz=plant_config.rate_hz,
         outputs=outputs, spectral_radius=radius, total_vibration_value_mps2=tvv,
         hexapod=hexapod,

@@ -1059,8 +1059,12 @@ def _fmt(value: float | None, spec: str = '{:.3g}') -> str:
     return spec.format(value)
 
 
-def _far(ratio: float | None) -> bool:
-    return ratio is not None and (ratio > 2.0 or ratio < 0.5)
+def _far(ratio: float | None, factor: float = 2.0) -> bool:
+    return ratio is not None and (ratio > factor or ratio < 1.0 / factor)
+
+
+TABLE_9_1_EXPLAINED_BEYOND = 1.5
+"""Table 9-1 cells whose Φ ratio is beyond this factor get their causes listed (issue 17)."""
 
 
 def _causes(name: str, block: Mapping[str, Any], config: Mapping[str, Any],
@@ -1106,6 +1110,17 @@ def _causes(name: str, block: Mapping[str, Any], config: Mapping[str, Any],
         key = max(worst, key=worst.get)
         causes.append(f'a hexapod limit is reached on the acceptable surface ({key} at '
                       f'{worst[key]:.0%} of the limit)')
+    if name.startswith('suspension'):
+        causes.append('head geometry: the dissertation searched the suspension cells with '
+                      'prismatic joints (§8.8.1: vertical wheel travel, the body turning about '
+                      'the road plane, 1.40 m below the head); the configured kinematic support '
+                      'turns the body about its instant centre 0.43 m above the road, 0.97 m '
+                      'below the head (docs/vehicle-model.md §2.7). Searched the dissertation\'s '
+                      'way (plant.vertical.kinematic_support: false; 3 seeds) the passive cells '
+                      'come to 1.24–1.26× and the CLC cells to 0.57–0.58×; there the head keeps '
+                      'the body rotation times the difference of its levers to the rotation '
+                      'centre and to the hexapod pivot (0.47 m), two derived heights: the pivot '
+                      '0.1 m lower gives 0.78×')
     if 'pneumatic' in name:
         causes.append('pneumatic tyre: the SWIFT parameters are not in the text (digest §10.1); '
                       'our tyre-sprung pneumatic CLC attenuates 2× less than Table 7-1 '
@@ -1263,6 +1278,13 @@ def reproduction_report(sweep: Mapping[str, Any], *, tables: Mapping[str, Any] |
               '(docs/road.md §1.2): **the ISO 8608 one-sided PSD of the same surface is Φ/2** '
               '(factor 2). Depth gauge ρ_4m = 2.17 mm/√cm³ · √Φ (eq. 3.4). Ratio = ours / '
               'dissertation.', '']
+    lines += ['Quantity: every table below uses the **road-induced vibration** — the TVV of what '
+              'the floor adds, "for pure vertical excitations without horizontal forces" (Table '
+              '9-1, §8.8.1/§8.8.3) — the same quantity `wmds run`, `wmds analyze` and `wmds '
+              'simulate` report as "road-induced" (docs/evaluation.md §0). The motion-rendering '
+              'disturbance (§8.8.4.2) and the superposition the driver feels are judged apart '
+              '(docs/motion.md) and enter none of these numbers; the hexapod requirements are '
+              'those of the road-induced compensation.', '']
     models = sorted({c.get('model', 'engine') for c in configurations.values()})
     if 'linear' in models:
         lines += ['Model: the **linear closed loop** of each configuration driven by the road '
@@ -1293,7 +1315,7 @@ def reproduction_report(sweep: Mapping[str, Any], *, tables: Mapping[str, Any] |
             f"| {name} | {_fmt(phi['geometric_mean'])} [{_fmt(phi['min'])}–{_fmt(phi['max'])}] "
             f"| {phi_d:g} | {_fmt(r_phi, '{:.2f}')} | {_fmt(rho['geometric_mean'])} | {rho_d:g} "
             f"| {_fmt(r_rho, '{:.2f}')} | {', '.join(block['statuses'])} |")
-        if _far(r_phi):
+        if _far(r_phi, TABLE_9_1_EXPLAINED_BEYOND):
             causes = _causes(name, block, configurations[name], scenario_duration_s,
                              bool(r_phi and r_phi > 1.0))
             explanations.append(f'- **Table 9-1, {name}** (Φ ratio {_fmt(r_phi, "{:.2f}")}): '
@@ -1387,7 +1409,7 @@ def reproduction_report(sweep: Mapping[str, Any], *, tables: Mapping[str, Any] |
                            'margin limits the gain (docs/control.md §5)'
                            if row['tyre'] == 'pneumatic' else
                            'see docs/control.md §5') + '.')
-    lines += ['', '## Differences larger than a factor of two', '']
+    lines += ['', '## Differences beyond a factor of two (Table 9-1 cells: of 1.5)', '']
     lines += explanations or ['None.']
     lines += ['', 'The causes are derived from the sweep\'s own numbers (flat-road TVV, run '
               'length, hexapod limits on the acceptable surface) and from the documented model '

@@ -36,13 +36,17 @@ _OUR_ERRORS = (ConfigError, SynthesisError, LtiError, IdentificationError)
 
 def register(subparsers: Any) -> None:
     """Add ``design-controller`` and ``identify`` to an argparse sub-parser collection."""
+    from wmds_sim.cli_args import number, output_directory, output_file_with_parents
+
     design = subparsers.add_parser(
         'design-controller', help='design the hexapod compensators (diss. §7.4, §8.2.3)')
     design.add_argument('--config', required=True, type=Path,
                         help="YAML file with a 'synthesis' section")
     design.add_argument('--json', action='store_true', help='machine-readable output')
-    design.add_argument('--report', type=Path, help='directory for Bode plots and index.md')
-    design.add_argument('--output', type=Path, help='controller parameter file to write')
+    design.add_argument('--report', type=output_directory, metavar='DIR',
+                        help='directory for Bode plots and index.md')
+    design.add_argument('--output', type=output_file_with_parents, metavar='FILE',
+                        help='controller parameter file to write')
     design.add_argument('--no-tables', action='store_true',
                         help='skip the Table 7-1/8-1 reproduction (12 extra designs)')
     design.set_defaults(func=run_design)
@@ -51,9 +55,9 @@ def register(subparsers: Any) -> None:
     identify.add_argument('bag', type=Path, help='rosbag2 directory or file')
     identify.add_argument('--topic', default='imu/subject',
                           help='sensor_msgs/Imu topic (default imu/subject)')
-    identify.add_argument('--mass-per-wheel-kg', type=float, default=None,
+    identify.add_argument('--mass-per-wheel-kg', type=number('kg', gt=0.0), default=None,
                           help='m/3 of eq. 4.5, for the tyre damping d_T')
-    identify.add_argument('--band', type=float, nargs=2, default=(4.0, 12.0),
+    identify.add_argument('--band', type=number('Hz', gt=0.0), nargs=2, default=(4.0, 12.0),
                           metavar=('LOW_HZ', 'HIGH_HZ'), help='Hilbert band (default 4 12)')
     identify.add_argument('--json', action='store_true', help='machine-readable output')
     identify.set_defaults(func=run_identify)

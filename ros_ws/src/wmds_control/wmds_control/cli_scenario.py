@@ -24,6 +24,8 @@ _PERCENTILES = (50.0, 90.0, 95.0, 99.0)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    from wmds_sim.cli_args import output_file
+
     parser = subparsers.add_parser(
         'scenario', help='statistics and export of the driving scenario',
         description='Driving scenario of the virtual vehicle (section scenario) and the '
@@ -41,31 +43,32 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description='Writes the scenario with the columns time_s, speed_mps, accel_x_mps2, '
                     'accel_y_mps2, yaw_rate_radps, yaw_accel_radps2 (see docs/motion.md).')
     _common(export)
-    export.add_argument('--out', required=True, help='output CSV file')
+    export.add_argument('--out', type=output_file, required=True, metavar='FILE',
+                        help='output CSV file')
     export.set_defaults(func=run_export)
 
 
 def _common(parser: argparse.ArgumentParser) -> None:
+    from wmds_sim.cli_args import integer, number
+
     parser.add_argument('--config', help='system configuration YAML (sections scenario, '
                                          'motion_cueing); defaults otherwise')
-    parser.add_argument('--seed', type=int, default=0, help='run seed of the urban course')
-    parser.add_argument('--duration-s', type=float, default=None,
+    parser.add_argument('--seed', type=integer(ge=0), default=0,
+                        help='run seed of the urban course')
+    parser.add_argument('--duration-s', type=number('s', gt=0.0), default=None, metavar='S',
                         help='override scenario.duration_s')
 
 
 def _load(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     from wmds_control.core.motion_cueing import MotionCueingConfig
     from wmds_control.core.scenario import ScenarioConfig, make_scenario
-    from wmds_sim.core.schema import ConfigError, from_mapping, load_yaml
+    from wmds_sim.core.schema import from_mapping, load_yaml
 
     document = load_yaml(args.config) if args.config else {}
     scenario_config = from_mapping(ScenarioConfig, document.get('scenario'), where='scenario')
     cueing_config = from_mapping(MotionCueingConfig, document.get('motion_cueing'),
                                  where='motion_cueing')
     if args.duration_s is not None:
-        if not args.duration_s > 0.0:
-            msg = f'--duration-s must be > 0 s, got {args.duration_s!r} s'
-            raise ConfigError(msg)
         scenario_config = dataclasses.replace(scenario_config, duration_s=args.duration_s)
     return scenario_config, cueing_config, make_scenario(scenario_config, seed=args.seed)
 

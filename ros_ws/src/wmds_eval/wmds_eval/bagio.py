@@ -226,6 +226,7 @@ _EXTRACTORS: dict[str, Callable[[Any], dict[str, Any]]] = {
     },
     'wmds_msgs/msg/WheelStates': lambda m: {
         'vertical_load_n': tuple(m.vertical_load_n),
+        'contact_point_m': tuple(_xyz(point) for point in m.contact_point),
         'suspension_stroke_m': tuple(m.suspension_stroke_m),
         'tyre_deflection_m': tuple(m.tyre_deflection_m),
         'longitudinal_force_n': tuple(m.longitudinal_force_n),

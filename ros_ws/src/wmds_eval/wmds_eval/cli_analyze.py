@@ -146,7 +146,8 @@ def analyse_bag(bag: Path, *, report_dir: Path | None, config_file: Path | None)
     bag
         Bag directory (with ``metadata.yaml``) or ``.mcap`` file.
     report_dir
-        Where to write the figures, ``index.md`` and ``summary.json``; None: no report.
+        Where to write the report (:func:`wmds_eval.report.write_report`: ``report.html``, the
+        PNG figures, ``index.md`` and ``summary.json``); None: no report.
     config_file
         A system configuration YAML (``wmds run`` passes the run's resolved ``config.yaml``):
         its ``evaluation`` section, and from its ``plant`` section the hexapod limits
@@ -157,8 +158,9 @@ def analyse_bag(bag: Path, *, report_dir: Path | None, config_file: Path | None)
     Returns
     -------
     dict
-        ``{'summary': <summary, strict JSON types>, 'table': [lines], 'report': <path of
-        index.md, or None>}``.
+        ``{'summary': <summary, strict JSON types>, 'answer': [lines in words], 'table':
+        [lines], 'report': <path of report.html, the page to open, or None>, 'index': <path
+        of index.md beside it, or None>}``.
 
     Raises
     ------
@@ -170,25 +172,39 @@ def analyse_bag(bag: Path, *, report_dir: Path | None, config_file: Path | None)
 
     from .bagio import read_bag
     from .core.analysis import analyze
-    from .report import json_ready, write_report
+    from .report import answer_lines, json_ready, write_report
 
     given = run_configuration(config_file) if config_file is not None else None
     signals = read_bag(bag)
     configuration = given or run_configuration(None, signals.manifest, bag=Path(bag))
     plant = configuration.plant
+    # The road-induced part needs the configuration's closed loop and surface, which the study
+    # layer assembles (wmds_bringup.road_induced; the same code path as wmds sweep).
+    from wmds_bringup.road_induced import for_bag
+
+    road, unavailable = for_bag(signals.series, signals.manifest, config_file)
     result = analyze(signals.series, configuration.evaluation,
                      limits=hexapod_limits(plant.hexapod), tyre=plant.vertical.tyre,
-                     source=str(bag))
+                     source=str(bag), road_induced=road, road_induced_unavailable=unavailable,
+                     imu_config=plant.imu_subject)
     result.summary['configuration'] = {'source': configuration.source,
                                        'tyre': plant.vertical.tyre}
     result.summary['notes'][:0] = [*signals.notes, *configuration.notes]
+    interrupted = signals.manifest.get('interrupted_by')
+    result.summary['interrupted_by'] = interrupted
+    if interrupted:
+        result.summary['notes'].insert(0, f'run interrupted by the user ({interrupted}): the '
+                                          f'bag and this analysis cover the recorded part')
     files = write_report(result, report_dir) if report_dir is not None else {}
     summary = json_ready(result.summary)
-    return {'summary': summary, 'table': format_table(summary),
-            'report': str(files['index']) if files else None}
+    return {'summary': summary, 'answer': answer_lines(summary), 'table': format_table(summary),
+            'report': str(files['html']) if files else None,
+            'index': str(files['index']) if files else None}
 
 
 def _run(args: argparse.Namespace) -> int:
+    from .verdicts import exit_code_for_criteria
+
     try:
         outcome = analyse_bag(Path(args.bag), report_dir=Path(args.report) if args.report
                               else None, config_file=args.config)
@@ -201,25 +217,33 @@ def _run(args: argparse.Namespace) -> int:
     except OSError as err:
         print(f'ERROR: {err.filename or args.json}: {err.strerror}')
         return 1
-    for line in outcome['table']:
+    for line in [*outcome['answer'], '', *outcome['table']]:
         print(line)
     if outcome['report']:
         print(f"report: {outcome['report']}")
-    return 0
+    return exit_code_for_criteria(outcome['summary'], fail_on_criteria=args.fail_on_criteria)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``wmds analyze``."""
+    from wmds_sim.cli_args import output_directory, output_file
+
     parser = subparsers.add_parser(
         'analyze', help='recompute every metric of a recorded bag and write a report',
         description='Read an MCAP rosbag2 bag (rosbags, no ROS needed), recompute the ISO 2631 '
-                    'and Weber-ratio metrics from the raw signals and print a summary table.')
+                    'and Weber-ratio metrics from the raw signals and print a summary table.',
+        epilog='exit status: 0 the bag was analysed (whatever the verdicts), 1 an error, 2 a bad '
+               'command line, 3 with --fail-on-criteria a criterion failed')
     parser.add_argument('bag', help='bag directory (with metadata.yaml) or .mcap file')
-    parser.add_argument('--json', metavar='FILE', help='write the summary as JSON to FILE')
-    parser.add_argument('--report', metavar='DIR',
-                        help='write PNG figures, index.md and summary.json into DIR')
+    parser.add_argument('--json', type=output_file, metavar='FILE',
+                        help='write the summary as JSON to FILE')
+    parser.add_argument('--report', type=output_directory, metavar='DIR',
+                        help='write report.html (one self-contained page: open it), the PNG '
+                             'figures, index.md and summary.json into DIR')
     parser.add_argument('--config', metavar='YAML',
                         help='system configuration whose evaluation and plant sections to use '
                              "(default: the one in the bag's run manifest, else the shipped "
                              'default)')
+    parser.add_argument('--fail-on-criteria', dest='fail_on_criteria', action='store_true',
+                        help='exit 3 when a criterion failed')
     parser.set_defaults(func=_run)

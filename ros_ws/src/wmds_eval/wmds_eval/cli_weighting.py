@@ -9,18 +9,6 @@ import warnings
 __all__ = ['register']
 
 
-def _frequencies(text: str) -> list[float]:
-    try:
-        values = [float(item) for item in text.split(',') if item.strip()]
-    except ValueError:
-        msg = f'--freqs must be comma-separated numbers in Hz, got {text!r}'
-        raise argparse.ArgumentTypeError(msg) from None
-    if not values:
-        msg = f'--freqs must list at least one frequency, got {text!r}'
-        raise argparse.ArgumentTypeError(msg)
-    return values
-
-
 def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -72,14 +60,17 @@ def _run(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``wmds weighting``."""
+    from wmds_sim.cli_args import number, numbers
+
     parser = subparsers.add_parser(
         'weighting', help='magnitude and phase of an ISO 2631 frequency weighting',
         description='Analog (ISO 2631-1 Annex A) and digital (bilinear second-order sections) '
                     'response of a frequency weighting at the given frequencies.')
     parser.add_argument('--filter', default='Wk',
                         help='weighting: Wk, Wd, We, Wc, Wj, Wf, Wm, Wb (default Wk)')
-    parser.add_argument('--fs', type=float, default=1000.0, help='sample rate, Hz (default 1000)')
-    parser.add_argument('--freqs', type=_frequencies,
+    parser.add_argument('--fs', type=number('Hz', gt=0.0), default=1000.0,
+                        help='sample rate, Hz (default 1000)')
+    parser.add_argument('--freqs', type=numbers('Hz', ge=0.0),
                         default=[0.5, 1, 2, 4, 8, 16, 31.5, 63],
                         help='comma-separated frequencies, Hz')
     parser.add_argument('--method', choices=('optimised', 'prewarp'), default='optimised',

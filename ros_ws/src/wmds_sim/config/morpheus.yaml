@@ -28,9 +28,16 @@ vehicle:
   cg_height_total_m: 0.4013
   # h_B/ℓ = tan(39.6°)/(2√3) = 0.23881 (eq. 8.52 with m_B = m_tot − 3 m_TS).
   cg_height_body_m: 0.4418
-  # Head of the seated subject relative to the HTP CG (n.g.; §8.7.1 uses the head):
-  # centred, 0.8 m above the HTP CG (seat ≈ 0.1 m + seated head height ≈ 0.7 m).
-  subject_offset_m: [0.0, 0.0, 0.8]
+  # Heights above the road (n.g.; docs/vehicle-model.md §2.7). §8.7.4.1: −40 mm of CG height ≈
+  # without vs with a 102.5 kg subject ⇒ subject CG 0.4418 + 0.04·(1019 − 102.5)/102.5 = 0.80 m;
+  # seated anthropometry: head (ear level) 0.6 m above it ⇒ 1.40 m, seat cushion 0.2 m below it.
+  # HTP CG: subject (102.5 kg, 0.80 m) + plate, seat and mock-up (86.9 kg, ≈ 0.60 m) = 0.71 m.
+  htp_cg_height_m: 0.71
+  # Head relative to the HTP CG (§8.7.1 evaluates at the head): centred, 1.40 − 0.71 m above.
+  subject_offset_m: [0.0, 0.0, 0.69]
+  # Centre of the top joint plane, the pivot of the hexapod's roll/pitch: seat cushion 0.60 m
+  # minus ≈ 0.13 m of seat, rails and plate.
+  hexapod_pivot_height_m: 0.47
   solid_tyre:
     radius_m: 0.150             # §2.6.1.1
     width_m: 0.075              # §2.6.1.1

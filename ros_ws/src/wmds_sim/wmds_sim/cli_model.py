@@ -17,6 +17,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from wmds_sim.cli_args import number
 from wmds_sim.core.linear import modes
 from wmds_sim.core.params import (
     VehicleParams,
@@ -47,7 +48,8 @@ def register(subparsers: Any) -> None:
     modes_parser.add_argument('--tyre', choices=('solid', 'pneumatic'))
     modes_parser.add_argument('--tyre-condition', dest='tyre_condition', choices=('new', 'worn'))
     modes_parser.add_argument('--hexapod', choices=('rigid', 'split'))
-    modes_parser.add_argument('--wheel-load', dest='wheel_load', type=float, metavar='N',
+    modes_parser.add_argument('--wheel-load', dest='wheel_load', type=number('N', ge=0.0),
+                              metavar='N',
                               help='tyre linearisation load per wheel in N (default: the '
                                    'static load m_tot g/3)')
     modes_parser.add_argument('--json', action='store_true', help='print machine-readable JSON')

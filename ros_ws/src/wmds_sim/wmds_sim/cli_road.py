@@ -11,6 +11,7 @@ import json
 import time
 from typing import Any
 
+from wmds_sim.cli_args import integer, number
 from wmds_sim.core.road import (
     K_RHO_PHI_MM_PER_SQRT_CM3,
     RoadConfig,
@@ -34,16 +35,16 @@ def register(subparsers: Any) -> None:
         'stats', help='generate a stochastic surface and measure PSD, waviness, coherence and '
                       'the 4 m depth gauge')
     level = stats.add_mutually_exclusive_group(required=True)
-    level.add_argument('--roughness', type=float, metavar='CM3',
+    level.add_argument('--roughness', type=number('cm^3', ge=0.0), metavar='CM3',
                        help='roughness coefficient Phi(1 rad/m) in cm^3')
     level.add_argument('--class', dest='iso_class', choices=('A', 'B', 'C', 'D', 'E'),
                        help='ISO 8608 class (class mean of Table 2-2)')
-    stats.add_argument('--seed', type=int, default=0, help='run seed (default 0)')
+    stats.add_argument('--seed', type=integer(ge=0), default=0, help='run seed (default 0)')
     stats.add_argument('--kind', choices=('stochastic_2d', 'stochastic_1d'),
                        default='stochastic_2d', help='surface model (default stochastic_2d)')
     stats.add_argument('--convention', choices=('dissertation', 'iso8608_one_sided'),
                        default='dissertation', help='amplitude convention (default dissertation)')
-    stats.add_argument('--resolution', type=float, metavar='M',
+    stats.add_argument('--resolution', type=number('m', gt=0.0), metavar='M',
                        help='grid spacing in m (default: the road default, 0.01 m; 0.02 m is '
                             'about 3x faster)')
     stats.add_argument('--json', action='store_true', help='print machine-readable JSON')
@@ -52,9 +53,9 @@ def register(subparsers: Any) -> None:
     convert = commands.add_parser(
         'convert', help='roughness coefficient <-> mean 4 m depth gauge (eq. 3.4, k = 2.17)')
     given = convert.add_mutually_exclusive_group(required=True)
-    given.add_argument('--roughness', type=float, metavar='CM3',
+    given.add_argument('--roughness', type=number('cm^3', ge=0.0), metavar='CM3',
                        help='roughness coefficient Phi(1 rad/m) in cm^3')
-    given.add_argument('--depth-gauge', type=float, metavar='MM',
+    given.add_argument('--depth-gauge', type=number('mm', ge=0.0), metavar='MM',
                        help='mean depth gauge over 4 m in mm')
     convert.add_argument('--json', action='store_true', help='print machine-readable JSON')
     convert.set_defaults(func=_convert)

@@ -32,6 +32,8 @@ vehicle:
   # Head of the seated subject relative to the HTP CG (n.g.; §8.7.1 uses the head):
   # centred, 0.8 m above the HTP CG (seat ≈ 0.1 m + seated head height ≈ 0.7 m).
   subject_offset_m: [0.0, 0.0, 0.8]
+  htp_cg_height_m: 0.71
+  hexapod_pivot_height_m: 0.47
   solid_tyre:
     radius_m: 0.150             # §2.6.1.1
     width_m: 0.075              # §2.6.1.1

@@ -2,7 +2,8 @@
 
 The bag goes to ``<run.directory>/bag``. Subscriptions are raw (no deserialisation), so the
 recorder's cost per message is one copy and one append. On shutdown it closes the bag (summary,
-``metadata.yaml``) and writes ``<run.directory>/recorded.json`` with the count per topic.
+``metadata.yaml``; the run manifest again with ``interrupted_by`` when the launcher marked the run
+interrupted) and writes ``<run.directory>/recorded.json`` with the count per topic.
 
 Log times (``wmds_bringup.recording``): the header stamps. In lockstep the wall-stamped health
 topic (``/diagnostics``) is logged at the latest ``/clock`` received, so the bag has one time axis.
@@ -26,7 +27,7 @@ from wmds_sim.ros_adapter.parameters import declare_config
 from wmds_sim.ros_adapter.publishers import subscribe
 from wmds_sim.ros_adapter.runner import main_for
 
-from wmds_bringup.recording import BagRecorder, stamp_from_cdr
+from wmds_bringup.recording import INTERRUPTED_KEY, BagRecorder, interrupted_by, stamp_from_cdr
 
 
 # The recorder must never be the one that drops: a queue of several seconds at 1 kHz.
@@ -110,7 +111,9 @@ class RecorderNode(Node):
         self.bag.write(channel, data, receive_ns=self._simulated_ns, log_ns=self._simulated_ns)
 
     def close(self) -> None:
-        summary = self.bag.close()
+        signal_name = interrupted_by(Path(self.run.directory))
+        summary = self.bag.close(
+            manifest_update={INTERRUPTED_KEY: signal_name} if signal_name else None)
         counts = {topic.name: topic.count for topic in summary.topics}
         (Path(self.run.directory) / 'recorded.json').write_text(json.dumps(counts, indent=2))
 

@@ -718,16 +718,18 @@ class HexapodController:
         extrapolated = {'heave': (0.0, 0.0),
                         'roll': (roll_tc + roll_rate_tc * age, roll_rate_tc),
                         'pitch': (pitch_tc + pitch_rate_tc * age, pitch_rate_tc)}
-        # Subject heave acceleration: specific force minus the gravity component along the
-        # tilted HTP z-axis (hexapod angles; the small base tilt is neglected).
-        tilt_gravity = g * math.cos(pose[3]) * math.cos(pose[4])
+        # Subject heave acceleration: ``imu/subject`` is in leveled axes (interface contract),
+        # where gravity stays g along z whatever the HTP's tilt, so the heave is f_z − g.
+        # (Subtracting the gravity along the *tilted* HTP axis, g·cosφ·cosϑ, from a leveled f_z
+        # left a spurious +g(1 − cosφ cosϑ): 0.108 m/s² at 8.5° of tilt coordination, which the
+        # washout and integrator turned into a heave pinned at the stroke limit.)
         targets = {}
         noisy_heights: tuple[float, ...] | None = None
         for dof, channel in self._channels.items():
             index = _POSE_INDEX[dof]
             q_cmd, qd_cmd = command[dof]
             if dof == 'heave':
-                measured = float(m.subject_specific_force[2]) - tilt_gravity
+                measured = float(m.subject_specific_force[2]) - g
                 base_signal = float(m.base_specific_force[2]) - g
             else:
                 axis = 0 if dof == 'roll' else 1
@@ -838,8 +840,8 @@ class HexapodController:
         With the tilt command zero the pre-filters and the washout reference stay at rest; while
         no limiter acts the set-point is the compensator (CLC) or washed-out integrator (OLC)
         output, and while the governor's envelope stays below its margin the loop gain is 1.
-        The heave channel's gravity projection ``g cos(roll) cos(pitch)`` is linearised at the
-        neutral pose (its first-order term vanishes there). Built from the very blocks
+        The heave measurement is the leveled specific force minus g, linear in the inputs
+        whatever the tilt. Built from the very blocks
         :meth:`step` runs, so both agree to round-off inside that regime (test).
         """
         blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
@@ -904,7 +906,7 @@ class HexapodController:
             start += a_i.shape[0]
         return FeedbackModel(a, b, c, d, validity=(
             'tilt command zero, no limiter acting, governor envelope below its margin, '
-            'hexapod angles small (heave gravity projection linearised)'))
+            'hexapod angles small'))
 
     def diagnostics(self) -> dict[str, Any]:
         """Supervisor state and the limiter states (for a diagnostics topic)."""

@@ -35,13 +35,14 @@ of §8.5.2 (digest §5.4):
     ``|α| ≤ |F|/c_α``, which always contains a root; bisection is the fallback.
 (d) **Drive torque** ``F_x,W·r_roll`` with ``F_x,W = |F|·cos(ξ − δ)``.
 
-**Singular configurations** (wheel speed near zero, washout reversal): the velocity direction is
-undefined or sweeps through 180° within fractions of a second. The steering target is therefore
-blended from the velocity direction to the force direction (where the wheel is about to move;
-both taken modulo π) with ``w = s⁴/(s⁴ + v_0⁴)`` of the wheel speed s, the slip angle is faded
-with the same ``w``, and the steering rate is limited to ``steering_rate_limit_radps`` every
-step, so the steering never jumps. The price is a transient force-direction error, reported
-through ``F_x,W`` with the actual angle.
+**Singular configurations** (§8.8.4.2: wheel speed near zero, washout reversal off the radial
+line) are avoided upstream: the cueing's direction-rate limit plans the platform motion so that
+no wheel velocity turns faster than the wheel can be steered (docs/motion.md §2.6). Here the
+steering follows the velocity direction; near a wheel's standstill the turn is weighted with
+``s²/(s² + u_0²)`` so a stopped wheel holds its angle, the slip angle is faded with
+``w = s⁴/(s⁴ + v_0⁴)``, and the steering rate is limited to ``steering_rate_limit_radps`` every
+step, so the steering never jumps. :class:`SingularStates` counts what is left (steps at the
+steering-rate limit, reversals under force) for the node's diagnostics and the engine summary.
 
 The streaming :class:`MotionControl` and the whole-record :func:`motion_control` give the same
 numbers: the force distribution is vectorised for the record and runs over plain floats in the
@@ -58,6 +59,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from wmds_sim.core.params import GRAVITY_MPS2
+from wmds_sim.core.plant import platform_config_for
 from wmds_sim.core.schema import param
 
 __all__ = [
@@ -73,10 +75,13 @@ __all__ = [
     'MotionControlConfig',
     'MotionControlError',
     'MotionControlGeometry',
+    'SingularStates',
     'WheelCommands',
     'distribute_forces',
+    'geometry_for_plant',
     'geometry_from_vehicle_params',
     'motion_control',
+    'singular_states',
     'solve_slip_angle',
     'wheel_loads',
 ]
@@ -114,10 +119,12 @@ class MotionControlGeometry:
     cg_height_m: float = param(0.4013, unit='m', gt=0.0, doc='h_CG,tot above ground',
                                source='digest §1.1 (h/ℓ = 0.217, eq. 8.55)')
     rolling_radius_m: float = param(0.150, unit='m', gt=0.0, doc='effective rolling radius',
-                                    source='§2.6.1.1 (solid tyre radius 150 mm)')
+                                    source='§2.6.1.1 (solid tyre radius 150 mm); a run takes '
+                                           'the plant\'s (geometry_for_plant)')
     cornering_stiffness_n_per_rad: float = param(
         17000.0, unit='N/rad', gt=0.0, doc='c_α, linear cornering stiffness per wheel',
-        source='n.g. ("low", §2.6.1.1); ≈ 5 × static load per rad, docs/motion.md')
+        source='solid preset 4.34/rad × 3921 N (docs/motion.md §3.3); a run takes the '
+               'plant\'s (geometry_for_plant)')
 
     @property
     def wheel_positions_m(self) -> np.ndarray:
@@ -126,23 +133,34 @@ class MotionControlGeometry:
         return np.column_stack((radius * _COS, radius * _SIN))
 
 
-def geometry_from_vehicle_params(params: Any, *, cornering_stiffness_n_per_rad: float = 17000.0,
-                                 rolling_radius_m: float | None = None) -> MotionControlGeometry:
-    """Build the geometry from ``wmds_sim.core.params.VehicleParams``.
+def geometry_from_vehicle_params(params: Any, platform: Any) -> MotionControlGeometry:
+    """Build the geometry from ``VehicleParams`` and the run's resolved platform section.
 
-    ``J_z`` is the sum of the HBP and HTP yaw inertias about the CG; the rolling radius defaults
-    to the solid-tyre radius (its static deflection of ≈ 3 mm is neglected); the cornering
-    stiffness is not in the parameter set (not given in the dissertation).
+    ``platform`` is the ``PlatformConfig`` the plant rolls on, as
+    ``wmds_sim.core.plant.platform_config_for`` resolves it (tyre preset, vehicle tyre radius):
+    the rolling radius is its ``wheel_radius_m`` and the cornering stiffness is the plant's own
+    linear one at the static wheel load, ``c_α = (C_α/F_z)·m_tot·g/3``, so the slip angle of
+    eq. 2.7 is the one the platform's tyres need (the brush model's slope at zero slip angle).
+    ``J_z`` is the sum of the HBP and HTP yaw inertias about the CG.
     """
-    radius = params.solid_tyre.radius_m if rolling_radius_m is None else rolling_radius_m
     return MotionControlGeometry(
         mass_kg=params.mass_total_kg,
         yaw_inertia_kg_m2=params.inertia_hbp_z_kg_m2 + params.inertia_htp_z_kg_m2,
         wheel_distance_m=params.wheel_distance_m,
         cg_height_m=params.cg_height_total_m,
-        rolling_radius_m=radius,
-        cornering_stiffness_n_per_rad=cornering_stiffness_n_per_rad,
+        rolling_radius_m=platform.resolved('wheel_radius_m'),
+        cornering_stiffness_n_per_rad=(platform.resolved('cornering_stiffness_per_load')
+                                       * params.static_wheel_load_n),
     )
+
+
+def geometry_for_plant(plant: Any, params: Any) -> MotionControlGeometry:
+    """The geometry of a run: :func:`geometry_from_vehicle_params` of the plant's platform.
+
+    The one place the motion-control node and the offline engine take their geometry from, so
+    the tyre the motion control assumes is the tyre the plant simulates.
+    """
+    return geometry_from_vehicle_params(params, platform_config_for(plant, params))
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -160,8 +178,20 @@ class MotionControlConfig:
                                              doc='largest steering rate commanded',
                                              source='docs/motion.md (n.g.)')
     low_speed_mps: float = param(0.1, unit='m/s', gt=0.0,
-                                 doc='v_0: below it the steering follows the force direction',
-                                 source='docs/motion.md')
+                                 doc='v_0: below it the slip angle of eq. 2.7 fades out',
+                                 source='docs/motion.md §3.3')
+    steering_hold_speed_mps: float = param(
+        0.005, unit='m/s', gt=0.0,
+        doc='u_0: wheel speed below which the steering holds its angle',
+        source='docs/motion.md §3.3 (above the odometry noise, far below the 0.1 m/s of v_0)')
+    singular_episode_gap_s: float = param(
+        1.0, unit='s', gt=0.0,
+        doc='steps at the steering-rate limit closer than this form one singular episode',
+        source='docs/motion.md §3.4 (one situation of §8.8.4.2 lasts ≈ 0.1–1 s)')
+    reversal_force_n: float = param(
+        100.0, unit='N', ge=0.0,
+        doc='drive force above which a sign change of the rolling speed is counted',
+        source='docs/motion.md §3.4 (above the washout share m_tot/3 · 0.15 m/s² ≈ 60 N)')
     slip_correction: bool = param(True, doc='add the slip angle of eq. 2.7 to δ_kin',
                                   source='§2.6.2.2')
     slip_tolerance_n: float = param(1e-6, unit='N', gt=0.0,
@@ -376,14 +406,16 @@ def _half_turn(angle: float) -> float:
 
 def _steer_wheel(vx: float, vy: float, fx: float, fy: float, previous: float, dt_s: float,
                  geometry: MotionControlGeometry,
-                 config: MotionControlConfig) -> tuple[float, float, float, float]:
-    """One wheel, one step: (unwrapped steering angle, rate, slip angle, F_x,W).
+                 config: MotionControlConfig) -> tuple[float, float, float, float, float]:
+    """One wheel, one step: (unwrapped steering angle, rate, slip angle, F_x,W, rolling speed).
 
     The kinematic target is the velocity direction, taken modulo π relative to the present
-    angle (so the wheel reverses instead of turning half a circle). Near standstill, where
-    that direction is undefined or sweeps quickly (washout reversal), the target moves to the
-    force direction — the direction the wheel is about to move in — with the weight
-    ``w = s⁴/(s⁴ + v_0⁴)`` of the wheel speed s. The step is then rate-limited.
+    angle (so the wheel reverses instead of turning half a circle). The cueing's direction-rate
+    limit plans the platform motion so that this direction never turns faster than the wheel
+    can follow (docs/motion.md §2.6); near a wheel's standstill, where the measured direction is
+    noise, the turn is weighted with ``s²/(s² + u_0²)`` of the wheel speed s, so a stopped
+    wheel holds its angle and a wheel reversing along its line does not steer. The step is then
+    rate-limited.
     """
     speed2 = vx * vx + vy * vy
     rolling = 1.0
@@ -395,10 +427,10 @@ def _steer_wheel(vx: float, vy: float, fx: float, fy: float, previous: float, dt
             rolling = -1.0
     force = math.hypot(fx, fy)
     direction = math.atan2(fy, fx) if force > 0.0 else previous
-    turn_force = _half_turn(direction - previous) if force > 0.0 else 0.0
+    hold_2 = config.steering_hold_speed_mps * config.steering_hold_speed_mps
+    kinematic = previous + speed2 / (speed2 + hold_2) * turn_velocity
     v0_2 = config.low_speed_mps * config.low_speed_mps
     weight = speed2 * speed2 / (speed2 * speed2 + v0_2 * v0_2)
-    kinematic = previous + weight * turn_velocity + (1.0 - weight) * turn_force
     slip = 0.0
     if config.slip_correction and force > 0.0:
         slip, _ = solve_slip_angle(
@@ -413,7 +445,8 @@ def _steer_wheel(vx: float, vy: float, fx: float, fy: float, previous: float, dt
     elif change < -limit:
         change = -limit
     angle = previous + change
-    return angle, change / dt_s, slip, force * math.cos(direction - angle)
+    rolling_speed = vx * math.cos(angle) + vy * math.sin(angle)
+    return angle, change / dt_s, slip, force * math.cos(direction - angle), rolling_speed
 
 
 # ----------------------------------------------------------------------------------------------
@@ -434,6 +467,7 @@ class WheelCommands(NamedTuple):
     slip_angle_rad: np.ndarray         # α_i of eq. 2.7
     friction_utilisation: np.ndarray   # translational |F_i| / F_z,i
     blend: np.ndarray                  # EMC → FMC/DMC weight, (N,) or ()
+    rolling_speed_mps: np.ndarray      # wheel velocity along the commanded heading
 
 
 def _check_dt(dt_s: float) -> None:
@@ -490,7 +524,7 @@ class MotionControl:
         vx, vy, yaw_rate = self._vx, self._vy, self._yaw_rate
         fx, fy, loads, utilisation, blend, modes = _distribute_one(
             self.geometry, self.config, accel_x_mps2, accel_y_mps2, yaw_accel_radps2)
-        angles, rates, slips, longitudinal = self._steer(vx, vy, yaw_rate, fx, fy, dt_s)
+        angles, rates, slips, longitudinal, rolling = self._steer(vx, vy, yaw_rate, fx, fy, dt_s)
         # Internal integration for the next sample (used when no velocity is passed).
         turn = yaw_rate * dt_s + 0.5 * yaw_accel_radps2 * dt_s * dt_s
         bx, by = vx + accel_x_mps2 * dt_s, vy + accel_y_mps2 * dt_s
@@ -505,13 +539,13 @@ class MotionControl:
             force_x_n=np.array(fx), force_y_n=np.array(fy),
             distribution_mode=np.array(modes, dtype=np.uint8), wheel_load_n=np.array(loads),
             slip_angle_rad=np.array(slips), friction_utilisation=np.array(utilisation),
-            blend=np.array(blend[0]))
+            blend=np.array(blend[0]), rolling_speed_mps=np.array(rolling))
 
     def _steer(self, vx: float, vy: float, yaw_rate: float, fx: list[float], fy: list[float],
-               dt_s: float) -> tuple[list[float], list[float], list[float], list[float]]:
-        angles, rates, slips, longitudinal = [], [], [], []
+               dt_s: float) -> tuple[list[float], ...]:
+        angles, rates, slips, longitudinal, rolling = [], [], [], [], []
         for wheel, (x, y) in enumerate(self._positions):
-            angle, rate, slip, f_long = _steer_wheel(
+            angle, rate, slip, f_long, speed = _steer_wheel(
                 vx - yaw_rate * y, vy + yaw_rate * x, fx[wheel], fy[wheel],
                 self._steering[wheel], dt_s, self.geometry, self.config)
             self._steering[wheel] = angle
@@ -519,11 +553,12 @@ class MotionControl:
             rates.append(rate)
             slips.append(slip)
             longitudinal.append(f_long)
-        return angles, rates, slips, longitudinal
+            rolling.append(speed)
+        return angles, rates, slips, longitudinal, rolling
 
 
 def _commands(angles: np.ndarray, rates: np.ndarray, longitudinal: np.ndarray,
-              slips: np.ndarray, forces: ForceDistribution,
+              slips: np.ndarray, rolling: np.ndarray, forces: ForceDistribution,
               geometry: MotionControlGeometry) -> WheelCommands:
     inside = (angles >= -math.pi) & (angles < math.pi)  # leave those untouched by rounding
     wrapped = np.where(inside, angles, (angles + math.pi) % (2.0 * math.pi) - math.pi)
@@ -533,7 +568,7 @@ def _commands(angles: np.ndarray, rates: np.ndarray, longitudinal: np.ndarray,
         force_x_n=forces.force_x_n, force_y_n=forces.force_y_n,
         distribution_mode=forces.mode, wheel_load_n=forces.wheel_load_n,
         slip_angle_rad=slips, friction_utilisation=forces.friction_utilisation,
-        blend=forces.blend)
+        blend=forces.blend, rolling_speed_mps=rolling)
 
 
 def motion_control(geometry: MotionControlGeometry, config: MotionControlConfig,
@@ -577,6 +612,7 @@ def motion_control(geometry: MotionControlGeometry, config: MotionControlConfig,
     rates = np.empty((count, 3))
     slips = np.empty((count, 3))
     longitudinal = np.empty((count, 3))
+    rolling = np.empty((count, 3))
     fx_rows, fy_rows = forces.force_x_n.tolist(), forces.force_y_n.tolist()
     ax_l, ay_l = ax.tolist(), checked['accel_y_mps2'].tolist()
     yaw_acc_l = checked['yaw_accel_radps2'].tolist()
@@ -588,11 +624,82 @@ def motion_control(geometry: MotionControlGeometry, config: MotionControlConfig,
         if all(given):
             vx, vy, yaw_rate = vel[k]
         result = controller._steer(vx, vy, yaw_rate, fx_rows[k], fy_rows[k], dt_s)
-        angles[k], rates[k], slips[k], longitudinal[k] = result
+        angles[k], rates[k], slips[k], longitudinal[k], rolling[k] = result
         if not all(given):
             turn = yaw_rate * dt_s + 0.5 * yaw_acc_l[k] * dt_s * dt_s
             bx, by = vx + ax_l[k] * dt_s, vy + ay_l[k] * dt_s
             cos_t, sin_t = math.cos(turn), math.sin(turn)
             vx, vy = cos_t * bx + sin_t * by, -sin_t * bx + cos_t * by
             yaw_rate = yaw_rate + yaw_acc_l[k] * dt_s
-    return _commands(angles, rates, longitudinal, slips, forces, geometry)
+    return _commands(angles, rates, longitudinal, slips, rolling, forces, geometry)
+
+
+# ----------------------------------------------------------------------------------------------
+# Singular wheel states (§8.8.4.2)
+# ----------------------------------------------------------------------------------------------
+
+
+class SingularStates:
+    """Counts of singular wheel states, one :meth:`update` per motion-control step.
+
+    * **Rate-limit episodes**: steps with a wheel at its steering-rate limit; steps less than
+      ``singular_episode_gap_s`` apart are one episode (one "situation" of §8.8.4.2).
+    * **Reversals under force**: a wheel's rolling speed (velocity along its heading) changes
+      sign while it transmits a drive force of at least ``reversal_force_n`` — the wheel is
+      pushed through its standstill instead of stopping on its line first.
+    """
+
+    def __init__(self, config: MotionControlConfig) -> None:
+        self.config = config
+        self._limit = config.steering_rate_limit_radps * (1.0 - 1e-9)
+        self.time_s = 0.0
+        self.steps = 0
+        self.rate_limited_steps = 0
+        self.rate_limited_time_s = 0.0
+        self.rate_limit_episodes = 0
+        self.reversals_under_force = 0
+        self._last_limited_s: float | None = None
+        self._previous_speed: list[float] | None = None
+
+    def update(self, steering_rate_radps: Any, rolling_speed_mps: Any, drive_force_n: Any,
+               dt_s: float) -> None:
+        """Count one step of duration ``dt_s`` (per-wheel sequences of 3)."""
+        rates = [abs(float(rate)) for rate in steering_rate_radps]
+        speeds = [float(speed) for speed in rolling_speed_mps]
+        forces = [abs(float(force)) for force in drive_force_n]
+        if max(rates) >= self._limit:
+            self.rate_limited_steps += 1
+            self.rate_limited_time_s += dt_s
+            last = self._last_limited_s
+            if last is None or self.time_s - last > self.config.singular_episode_gap_s:
+                self.rate_limit_episodes += 1
+            self._last_limited_s = self.time_s
+        previous = self._previous_speed
+        if previous is not None:
+            self.reversals_under_force += sum(
+                1 for before, now, force in zip(previous, speeds, forces, strict=True)
+                if before * now < 0.0 and force >= self.config.reversal_force_n)
+        self._previous_speed = speeds
+        self.steps += 1
+        self.time_s += dt_s
+
+    def counts(self) -> dict[str, float]:
+        """JSON-ready numbers (episodes, steps, seconds, reversals)."""
+        return {'rate_limit_episodes': self.rate_limit_episodes,
+                'rate_limited_steps': self.rate_limited_steps,
+                'rate_limited_time_s': self.rate_limited_time_s,
+                'reversals_under_force': self.reversals_under_force,
+                'steps': self.steps}
+
+
+def singular_states(config: MotionControlConfig, steering_rate_radps: np.ndarray,
+                    rolling_speed_mps: np.ndarray, drive_force_n: np.ndarray,
+                    dt_s: float) -> dict[str, float]:
+    """:class:`SingularStates` over a whole record of (N, 3) arrays; the same counts."""
+    _check_dt(dt_s)
+    counter = SingularStates(config)
+    for rates, speeds, forces in zip(np.asarray(steering_rate_radps).tolist(),
+                                     np.asarray(rolling_speed_mps).tolist(),
+                                     np.asarray(drive_force_n).tolist(), strict=True):
+        counter.update(rates, speeds, forces, dt_s)
+    return counter.counts()

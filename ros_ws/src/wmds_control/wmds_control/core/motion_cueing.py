@@ -22,8 +22,13 @@ derived in ``docs/motion.md``:
    deceleration that stops the platform exactly at the boundary minus a margin, ``v_n²/(2 d)``.
    A constant deceleration keeps this quantity invariant, so the guard is continuous in the
    state (no jumps) and, within the platform's acceleration capability, never lets the platform
-   leave the area. Online (the ``motion_cueing`` node) the washout and the guard act on the
-   *measured* platform state (``step(..., platform=PlatformState)`` from the odometry); offline
+   leave the area. Before the guard, a **direction-rate limit** (the trajectory method against
+   singular wheel states, §8.8.4.2, docs/motion.md §2.6) caps the sideways part of the demand
+   so that no wheel's velocity turns faster than ``direction_rate_limit_radps``: a washout
+   reversal then passes through zero velocity along each wheel's line instead of sweeping the
+   wheels round their standstill at the steering-rate limit. Online (the ``motion_cueing``
+   node) the washout, the limit and the guard act on the *measured* platform state
+   (``step(..., platform=PlatformState)`` from the odometry); offline
    the cueing integrates its own ideal platform, and feeding those states back reproduces it.
 6. **Commanded specific force** (``cue_force``): the horizontal specific force the commanded
    platform acceleration and tilt produce at the subject, in the subject frame,
@@ -129,6 +134,14 @@ class MotionCueingConfig:
     washout_accel_limit_mps2: float = param(0.15, unit='m/s^2', ge=0.0, le=0.2,
                                             doc='saturation of the washout acceleration',
                                             source='digest §7.3 (threshold 0.2 m/s²)')
+    direction_rate_limit_radps: float = param(
+        2.0, unit='rad/s', ge=0.0,
+        doc='largest steering rate the planned motion asks of a wheel (0: not limited)',
+        source='docs/motion.md §2.6 (2/3 of the 3 rad/s steering-rate limit; §8.8.4.2)')
+    direction_brake_speed_mps: float = param(
+        0.2, unit='m/s', gt=0.0,
+        doc='wheel speed below which a braking demand may not turn the wheel',
+        source='docs/motion.md §2.6')
     guard_engage_accel_mps2: float = param(0.1, unit='m/s^2', ge=0.0,
                                            doc='stopping deceleration at which the guard '
                                                'starts to brake',
@@ -194,6 +207,7 @@ class CueingSample(NamedTuple):
     cue_force_x_mps2: float    # commanded specific force at the subject, subject frame: the
     cue_force_y_mps2: float    # horizontal part of R^T(roll, pitch)·(a_x, a_y, g); Weber a_ref
     guard_active: bool         # the boundary guard changed the demand in this step
+    direction_governed: bool   # the direction-rate limit cut the sideways demand in this step
 
 
 class CueingRecord(NamedTuple):
@@ -219,6 +233,7 @@ class CueingRecord(NamedTuple):
     cue_force_x_mps2: np.ndarray
     cue_force_y_mps2: np.ndarray
     guard_active: np.ndarray
+    direction_governed: np.ndarray
 
     @property
     def speed_mps(self) -> np.ndarray:
@@ -422,6 +437,100 @@ class _Area:
         return ax + (bound - a_r) * ux, ay + (bound - a_r) * uy, True
 
 
+_Points = tuple[tuple[float, float], ...] | np.ndarray
+_CENTRE = ((0.0, 0.0),)
+
+
+def _checked_points(points: _Points) -> tuple[tuple[float, float], ...]:
+    array = np.asarray(points, dtype=float)
+    if array.ndim != 2 or array.shape[1] != 2 or not np.all(np.isfinite(array)):
+        msg = f'wheel_positions_m must be finite (x, y) pairs in m, got {points!r}'
+        raise MotionCueingError(msg)
+    return tuple((float(x), float(y)) for x, y in array.tolist())
+
+
+def _govern_direction(ax: float, ay: float, vx: float, vy: float, cos_y: float, sin_y: float,
+                      yaw_rate: float, yaw_acc: float, points: tuple[tuple[float, float], ...],
+                      rate_limit: float, brake_speed: float) -> tuple[float, float, bool]:
+    """The demand closest to ``a`` that steers no wheel faster than ``rate_limit`` (floor frame).
+
+    A wheel at ``r_i`` (platform frame) moves with ``v_i = v + ψ̇ × R r_i`` and must be steered
+    at the turn rate of ``v_i`` relative to the platform,
+    ``(v_i × v̇_i)/|v_i|² − ψ̇`` with ``v̇_i = a + ψ̈ × R r_i − ψ̇² R r_i``. Near a wheel's
+    standstill any sideways demand makes this rate unbounded (the singular wheel states of
+    §8.8.4.2). The limit is linear in ``a``: the part of ``a`` across ``v_i`` must lie in a band of half-width
+    ``ω·|v_i|`` round the value that does not turn the wheel. The demand is replaced by the
+    point of the intersection of all bands nearest to it (a two-variable least-squares problem
+    solved exactly: the demand itself, its projections on the band edges or their corners), so
+    the part along the wheels is kept: a wheel slows down and reverses along its line through
+    zero velocity (which it follows by reversing its rolling direction) and turns only as fast
+    as it can be steered. A braking demand at low wheel speed narrows the band further (see
+    below). At a wheel's exact standstill its direction is free. The result is continuous in
+    the demand and the state.
+    """
+    if rate_limit <= 0.0:
+        return ax, ay, False
+    brake2 = brake_speed * brake_speed
+    size = math.hypot(ax, ay)
+    bands = []                      # (n_x, n_y, low, high): low <= n·a <= high
+    for px, py in points:
+        rx, ry = cos_y * px - sin_y * py, sin_y * px + cos_y * py
+        wx, wy = vx - yaw_rate * ry, vy + yaw_rate * rx
+        speed2 = wx * wx + wy * wy
+        if speed2 <= 0.0:
+            continue
+        speed = math.sqrt(speed2)
+        ux, uy = wx / speed, wy / speed
+        bx = -yaw_acc * ry - yaw_rate * yaw_rate * rx
+        by = yaw_acc * rx - yaw_rate * yaw_rate * ry
+        centre = yaw_rate * speed - (ux * by - uy * bx)
+        # While the demand brakes the wheel, the band narrows to no turn at all as the demand
+        # becomes opposite to v_i (braking share b = cosine of that angle): the wheel then
+        # stops on its line and reverses along it instead of sweeping round its standstill.
+        along = ax * ux + ay * uy
+        braking = -along / size if along < 0.0 else 0.0
+        braking *= brake2 / (brake2 + speed2)   # a low-speed matter: at speed the wheel rolls on
+        width = rate_limit * speed * (1.0 - braking)
+        bands.append((-uy, ux, centre - width, centre + width))
+    if _violation(ax, ay, bands) <= 0.0:
+        return ax, ay, False
+    lines = [(nx, ny, bound) for nx, ny, low, high in bands for bound in (low, high)]
+    candidates = []
+    for nx, ny, bound in lines:
+        shift = bound - (nx * ax + ny * ay)
+        candidates.append((ax + shift * nx, ay + shift * ny))
+    for i, (nx_i, ny_i, b_i) in enumerate(lines):
+        for nx_j, ny_j, b_j in lines[i + 1:]:
+            det = nx_i * ny_j - ny_i * nx_j
+            if abs(det) > 1e-9:
+                candidates.append(((b_i * ny_j - ny_i * b_j) / det,
+                                   (nx_i * b_j - b_i * nx_j) / det))
+    # The limit only trims the demand: a point farther from it than the demand's size plus the
+    # largest no-turn acceleration is not a trim (near-parallel bands of almost stopped wheels
+    # under a yaw acceleration meet far away).
+    reach = size + max(abs(0.5 * (low + high)) for _, _, low, high in bands)
+    feasible = [point for point in candidates if _violation(point[0], point[1], bands) <= 0.0
+                and math.hypot(point[0] - ax, point[1] - ay) <= reach]
+    if not feasible:
+        # No trim meets every band: the edge projection that violates them least (it moves
+        # the demand by no more than its own excess).
+        feasible = sorted(candidates[:len(lines)],
+                          key=lambda point: _violation(point[0], point[1], bands))[:1]
+    best = min(feasible, key=lambda point: math.hypot(point[0] - ax, point[1] - ay))
+    return best[0], best[1], True
+
+
+def _violation(ax: float, ay: float, bands: list[tuple[float, float, float, float]]) -> float:
+    """Largest excess of ``n·a`` over its band (0 inside all; 1e-12 m/s² for rounding)."""
+    worst = 0.0
+    for nx, ny, low, high in bands:
+        across = nx * ax + ny * ay
+        excess = max(low - across, across - high) - 1e-12
+        if excess > worst:
+            worst = excess
+    return worst
+
+
 def _washout_accel(px: float, py: float, vx: float, vy: float, kp: float, kv: float,
                    limit: float) -> tuple[float, float]:
     wx = -kp * px - kv * vx
@@ -445,11 +554,17 @@ class MotionCueing:
     ----------
     config
         The ``motion_cueing`` section.
+    wheel_positions_m
+        Wheel contact points (platform frame, m) whose steering rate the direction-rate limit
+        keeps bounded; the default, the centre alone, bounds the turn of the platform velocity.
+        The engine and the node pass the vehicle's wheels.
     """
 
-    def __init__(self, config: MotionCueingConfig) -> None:
+    def __init__(self, config: MotionCueingConfig, *,
+                 wheel_positions_m: _Points = _CENTRE) -> None:
         self.config = config
         self._area = _Area(config)
+        self._points = _checked_points(wheel_positions_m)
         self.reset()
 
     def reset(self) -> None:
@@ -516,6 +631,9 @@ class MotionCueing:
                                 cfg.washout_velocity_gain_per_s, cfg.washout_accel_limit_mps2)
         ax = cos_y * hx - sin_y * hy + wx
         ay = sin_y * hx + cos_y * hy + wy
+        ax, ay, governed = _govern_direction(ax, ay, vx, vy, cos_y, sin_y, yaw_rate, yaw_acc,
+                                             self._points, cfg.direction_rate_limit_radps,
+                                             cfg.direction_brake_speed_mps)
         ax, ay, hit = self._area.guard(ax, ay, px, py, vx, vy)
         self._px = px + vx * dt_s + ax * half_dt2
         self._py = py + vy * dt_s + ay * half_dt2
@@ -534,6 +652,7 @@ class MotionCueing:
             roll_accel_radps2=roll_acc, pitch_accel_radps2=pitch_acc,
             ref_force_x_mps2=fx, ref_force_y_mps2=fy,
             cue_force_x_mps2=cue_x, cue_force_y_mps2=cue_y, guard_active=hit,
+            direction_governed=governed,
         )
 
 
@@ -598,7 +717,8 @@ def _as_record(name: str, values: object, count: int | None) -> np.ndarray:
 
 def motion_cueing(config: MotionCueingConfig, accel_x_mps2: np.ndarray,
                   accel_y_mps2: np.ndarray, yaw_rate_radps: np.ndarray,
-                  yaw_accel_radps2: np.ndarray, dt_s: float) -> CueingRecord:
+                  yaw_accel_radps2: np.ndarray, dt_s: float, *,
+                  wheel_positions_m: _Points = _CENTRE) -> CueingRecord:
     """Whole-record MCA; identical (to rounding) to :class:`MotionCueing` stepped sample by sample.
 
     Parameters
@@ -609,10 +729,13 @@ def motion_cueing(config: MotionCueingConfig, accel_x_mps2: np.ndarray,
         Vehicle-frame demand of the virtual vehicle, N samples each (e.g. from a ``Scenario``).
     dt_s
         Sample interval (s).
+    wheel_positions_m
+        As for :class:`MotionCueing`.
     """
     if not dt_s > 0.0 or not math.isfinite(dt_s):
         msg = f'dt_s must be a positive finite time step in s, got {dt_s!r}'
         raise MotionCueingError(msg)
+    points = _checked_points(wheel_positions_m)
     ax_v = _as_record('accel_x_mps2', accel_x_mps2, None)
     count = ax_v.shape[0]
     ay_v = _as_record('accel_y_mps2', accel_y_mps2, count)
@@ -636,7 +759,8 @@ def motion_cueing(config: MotionCueingConfig, accel_x_mps2: np.ndarray,
     cos_y, sin_y = np.cos(yaw), np.sin(yaw)
     wx_in = cos_y * hx - sin_y * hy
     wy_in = sin_y * hx + cos_y * hy
-    ax, ay, px, py, vx, vy, hit = _washout_record(wx_in, wy_in, dt_s, config)
+    ax, ay, px, py, vx, vy, hit, governed = _washout_record(
+        wx_in, wy_in, cos_y, sin_y, yaw_rate, yaw_acc, points, dt_s, config)
     apx = cos_y * ax + sin_y * ay
     apy = -sin_y * ax + cos_y * ay
     cue_x, cue_y = _commanded_force(apx, apy, roll, pitch)
@@ -647,7 +771,7 @@ def motion_cueing(config: MotionCueingConfig, accel_x_mps2: np.ndarray,
         roll_rad=roll, pitch_rad=pitch, roll_rate_radps=roll_rate, pitch_rate_radps=pitch_rate,
         roll_accel_radps2=roll_acc, pitch_accel_radps2=pitch_acc, ref_force_x_mps2=fx,
         ref_force_y_mps2=fy, cue_force_x_mps2=cue_x, cue_force_y_mps2=cue_y,
-        guard_active=hit,
+        guard_active=hit, direction_governed=governed,
     )
 
 
@@ -668,7 +792,9 @@ def _tilt_record(target: np.ndarray, dt_s: float,
     return np.array(angles), np.array(rates), np.array(accels)
 
 
-def _washout_record(ax_in: np.ndarray, ay_in: np.ndarray, dt_s: float,
+def _washout_record(ax_in: np.ndarray, ay_in: np.ndarray, cos_y: np.ndarray, sin_y: np.ndarray,
+                    yaw_rate: np.ndarray, yaw_acc: np.ndarray,
+                    points: tuple[tuple[float, float], ...], dt_s: float,
                     config: MotionCueingConfig) -> tuple[np.ndarray, ...]:
     area = _Area(config)
     kp, kv = config.washout_position_gain_per_s2, config.washout_velocity_gain_per_s
@@ -677,11 +803,19 @@ def _washout_record(ax_in: np.ndarray, ay_in: np.ndarray, dt_s: float,
     out_ax, out_ay = [0.0] * count, [0.0] * count
     out_px, out_py, out_vx, out_vy = [0.0] * count, [0.0] * count, [0.0] * count, [0.0] * count
     hits = [False] * count
+    governed = [False] * count
+    rate_limit = config.direction_rate_limit_radps
+    brake_speed = config.direction_brake_speed_mps
+    cos_l, sin_l = cos_y.tolist(), sin_y.tolist()
+    yaw_rate_l, yaw_acc_l = yaw_rate.tolist(), yaw_acc.tolist()
     px = py = vx = vy = 0.0
     half_dt2 = 0.5 * dt_s * dt_s
     for k, (hx, hy) in enumerate(zip(ax_in.tolist(), ay_in.tolist(), strict=True)):
         wx, wy = _washout_accel(px, py, vx, vy, kp, kv, limit)
-        ax, ay, hit = area.guard(hx + wx, hy + wy, px, py, vx, vy)
+        ax, ay, governed[k] = _govern_direction(hx + wx, hy + wy, vx, vy, cos_l[k], sin_l[k],
+                                                yaw_rate_l[k], yaw_acc_l[k], points, rate_limit,
+                                                brake_speed)
+        ax, ay, hit = area.guard(ax, ay, px, py, vx, vy)
         out_ax[k], out_ay[k], hits[k] = ax, ay, hit
         out_px[k], out_py[k], out_vx[k], out_vy[k] = px, py, vx, vy
         px = px + vx * dt_s + ax * half_dt2
@@ -689,4 +823,4 @@ def _washout_record(ax_in: np.ndarray, ay_in: np.ndarray, dt_s: float,
         vx = vx + ax * dt_s
         vy = vy + ay * dt_s
     return (np.array(out_ax), np.array(out_ay), np.array(out_px), np.array(out_py),
-            np.array(out_vx), np.array(out_vy), np.array(hits))
+            np.array(out_vx), np.array(out_vy), np.array(hits), np.array(governed))

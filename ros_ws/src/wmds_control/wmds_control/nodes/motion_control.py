@@ -7,9 +7,10 @@ measured platform velocity (odometry twist: v_x, v_y, ψ̇ in base_link) and pub
 demanded tyre forces and the distribution mode per wheel. The steering-rate limit of the core
 holds for every published step, also through near-standstill and washout reversals.
 
-Vehicle numbers (m_tot, J_z, ℓ, h_CG,tot, rolling radius) come from the ``vehicle.*`` parameters
+Vehicle numbers (m_tot, J_z, ℓ, h_CG,tot) come from the ``vehicle.*`` parameters
 (``wmds_sim.core.params.VehicleParams``: every field is required, the launcher passes the
-resolved parameter set); the cornering stiffness is the core's documented default.
+resolved parameter set); rolling radius and cornering stiffness from the ``plant.*`` section the
+plant runs with (``geometry_for_plant``, the engine's source too).
 
 Lockstep: strictly in stamp order, one command per demand stamp; samples off the 10 ms grid or
 not newer than the input's last accepted one are dropped and counted. When the sample of one
@@ -28,7 +29,7 @@ from rclpy.node import Node
 from wmds_sim.core.input_guard import InputGuard
 from wmds_sim.core.lockstep import MISSING, Inbox
 from wmds_sim.core.params import VehicleParams
-from wmds_sim.core.plant import PlantConfig, platform_config_for
+from wmds_sim.core.plant import PlantConfig
 from wmds_sim.core.run import RunConfig
 from wmds_sim.ros_adapter.contract import load_contract
 from wmds_sim.ros_adapter.diagnostics import DiagnosticsPublisher, guard_status, outputs_status
@@ -40,8 +41,9 @@ from wmds_sim.ros_adapter.runner import main_for
 from wmds_control.core.motion_control import (
     MotionControl,
     MotionControlConfig,
+    SingularStates,
     WheelCommands,
-    geometry_from_vehicle_params,
+    geometry_for_plant,
 )
 
 __all__ = ['DEMAND_BOUNDS', 'MotionControlNode', 'main']
@@ -63,11 +65,11 @@ class MotionControlNode(Node):
         self.run = declare_config(self, RunConfig, prefix='run.')
         self.vehicle = declare_config(self, VehicleParams, prefix='vehicle.')
         self.config = declare_config(self, MotionControlConfig, prefix='motion_control.')
-        # Drive torques must use the radius the platform's tyres roll on.
+        # Rolling radius and cornering stiffness of the tyres the platform rolls on.
         plant = declare_config(self, PlantConfig, prefix='plant.')
-        self.geometry = geometry_from_vehicle_params(
-            self.vehicle, rolling_radius_m=platform_config_for(plant, self.vehicle).wheel_radius_m)
+        self.geometry = geometry_for_plant(plant, self.vehicle)
         self.control = MotionControl(self.geometry, self.config)
+        self.singular = SingularStates(self.config)
         contract = load_contract()
         demand_spec = contract.topic('motion/demanded_acceleration')
         odom_spec = contract.topic('odom')
@@ -106,6 +108,7 @@ class MotionControlNode(Node):
             late=self.counts['demand_late']))
         self.diagnostics.add('lockstep', self._lockstep_status)
         self.diagnostics.add('saturation', self._saturation_status)
+        self.diagnostics.add('singular wheel states', self._singular_status)
         self.diagnostics.add('outputs', lambda: outputs_status(self.outputs))
         self.get_logger().info(
             f'motion control ready: {self.config.distribution}, m_tot {self.geometry.mass_kg} '
@@ -183,6 +186,9 @@ class MotionControlNode(Node):
         accel_x, accel_y, yaw_accel = demand
         commands = self.control.step(accel_x, accel_y, yaw_accel, self.dt_s, velocity=velocity)
         self.counts['steps'] += 1
+        self.singular.update(commands.steering_rate_radps, commands.rolling_speed_mps,
+                             commands.drive_torque_nm / self.geometry.rolling_radius_m,
+                             self.dt_s)
         rate_limit = self.config.steering_rate_limit_radps
         if np.any(np.abs(commands.steering_rate_radps) >= rate_limit * (1.0 - 1e-9)):
             self.counts['rate_limited'] += 1
@@ -228,6 +234,16 @@ class MotionControlNode(Node):
         level = 'warn' if counts['friction_limit'] else 'ok'
         return level, (f'{counts["rate_limited"]} steps at the steering rate limit, '
                        f'{counts["friction_limit"]} above the friction limit'), values
+
+    def _singular_status(self) -> tuple[str, str, dict[str, str]]:
+        counts = self.singular.counts()
+        values = {'rate limit episodes': str(counts['rate_limit_episodes']),
+                  'rate limited steps': str(counts['rate_limited_steps']),
+                  'rate limited time s': f'{counts["rate_limited_time_s"]:.2f}',
+                  'reversals under force': str(counts['reversals_under_force']),
+                  'steps': str(counts['steps'])}
+        return 'ok', (f'{counts["rate_limit_episodes"]} rate-limit episodes, '
+                      f'{counts["reversals_under_force"]} reversals under force'), values
 
     def close(self) -> None:
         self.outputs.write_counts(self.run.directory)

@@ -2,8 +2,8 @@
 
 Triggered by ``odom`` (100 Hz, latency 0, ``docs/node-graph.md``): for the odometry sample stamped
 ``t_j`` the node takes the virtual vehicle's demand at scenario time ``t_j``, steps the cueing by
-one odometry period with the *measured* platform state (position washout and boundary guard act
-on the odometry) and publishes, all stamped ``t_j``:
+one odometry period with the *measured* platform state (position washout, direction-rate limit
+and boundary guard act on the odometry) and publishes, all stamped ``t_j``:
 
 - ``motion/demanded_acceleration`` (AccelStamped, base_link): platform acceleration x, y and yaw
   acceleration (angular z),
@@ -35,6 +35,8 @@ from typing import Any
 from rclpy.node import Node
 from wmds_sim.core.hexapod import rpy_from_quaternion
 from wmds_sim.core.lockstep import MISSING, Inbox
+from wmds_sim.core.params import VehicleParams
+from wmds_sim.core.platform import wheel_positions
 from wmds_sim.core.run import RunConfig
 from wmds_sim.core.schema import ConfigError
 from wmds_sim.ros_adapter.contract import load_contract
@@ -78,7 +80,10 @@ class MotionCueingNode(Node):
         except ScenarioError as err:
             msg = f'{node_name}.scenario: {err}'
             raise ConfigError(msg) from None
-        self.cueing = MotionCueing(self.config)
+        # The direction-rate limit bounds the steering rate of the platform's wheels.
+        vehicle = declare_config(self, VehicleParams, prefix='vehicle.')
+        self.cueing = MotionCueing(self.config,
+                                   wheel_positions_m=wheel_positions(vehicle.wheel_distance_m))
         contract = load_contract()
         odom = contract.topic('odom')
         self.period_ns = round(_NS / odom.rate_hz)
@@ -91,7 +96,7 @@ class MotionCueingNode(Node):
             'odom', period_ns=self.period_ns, latency_ns=0,
             default=PlatformState(0.0, 0.0, 0.0, 0.0, 0.0), lockstep=self.lockstep)
         self.counts = {'steps': 0, 'held': 0, 'off_grid': 0, 'late': 0, 'beyond_scenario': 0,
-                       'boundary_guard': 0}
+                       'boundary_guard': 0, 'direction_governed': 0}
         self._next_ns: int | None = None
         self._last_pushed_ns: int | None = None
         self._origin_ns: int | None = None
@@ -164,6 +169,7 @@ class MotionCueingNode(Node):
         cue = self.cueing.step(demand, self.dt_s, platform=state)
         self.counts['steps'] += 1
         self.counts['boundary_guard'] += int(cue.guard_active)
+        self.counts['direction_governed'] += int(cue.direction_governed)
         self.last_cue = cue
         stamp = to_stamp(step_ns)
 
@@ -204,7 +210,8 @@ class MotionCueingNode(Node):
         values = {'scenario': self.scenario_config.kind, 'scenario seed': str(self.scenario.seed),
                   'scenario duration s': repr(self._scenario_end_s),
                   'steps beyond scenario': str(self.counts['beyond_scenario']),
-                  'boundary guard steps': str(self.counts['boundary_guard'])}
+                  'boundary guard steps': str(self.counts['boundary_guard']),
+                  'direction rate limited steps': str(self.counts['direction_governed'])}
         cue = self.last_cue
         if cue is not None:
             values.update({'position x m': f'{cue.position_x_m:.3f}',

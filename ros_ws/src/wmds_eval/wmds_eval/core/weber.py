@@ -48,6 +48,7 @@ __all__ = [
     'level_to_subject',
     'specific_force_in_subject_frame',
     'tilt_disturbance',
+    'exceedance_situations',
     'transient_exceedances',
     'weber_ratio',
 ]
@@ -86,6 +87,20 @@ class WeberConfig:
     gravity_mps2: float = param(GRAVITY_MPS2, unit='m/s^2', gt=0.0,
                                 doc='gravitational acceleration (on hardware: the local value)',
                                 source='wmds_sim.core.params.GRAVITY_MPS2 (dissertation)')
+    transient_quantile: float = param(
+        0.99, gt=0.0, le=1.0,
+        doc='quantile of the transient disturbances judged against the thresholds (the maximum '
+            'and the exceedance situations are reported beside it)',
+        source='dissertation §8.8.4.2 (99 % quantiles of z, pitch/roll acceleration)')
+    rotational_acceleration_cutoff_hz: float = param(
+        5.0, unit='Hz', gt=0.0,
+        doc='corner of the 2nd-order Butterworth low-pass after differentiating the gyro rates '
+            'into rotational accelerations',
+        source='docs/evaluation.md §4 (the 5 Hz cue bandwidth of §7.4.2.5; gyro noise)')
+    situation_gap_s: float = param(
+        1.0, unit='s', ge=0.0,
+        doc='exceedances closer than this in time count as one situation',
+        source='docs/evaluation.md §4 (§8.8.4.1: the transients last about 1 s)')
 
 
 class CueDeviation(NamedTuple):
@@ -98,12 +113,31 @@ class CueDeviation(NamedTuple):
 
 
 class TransientResult(NamedTuple):
-    """Peak unfiltered disturbances and their shares of time above the thresholds."""
+    """Transient disturbances against the absolute thresholds: the judged quantile, the peak,
+    the share of time above and the exceedance situations (count, total duration)."""
 
     peak: dict[str, float]
     threshold: dict[str, float]
     exceedance_share: dict[str, float]
     exceeded: dict[str, bool]
+    """the judged quantile is above the threshold"""
+    quantile: dict[str, float]
+    situations: dict[str, int]
+    situation_duration_s: dict[str, float]
+
+
+def exceedance_situations(above: np.ndarray, sample_rate_hz: float,
+                          gap_s: float) -> tuple[int, float]:
+    """Episodes of ``above`` (bool per sample) merged across gaps shorter than ``gap_s``:
+    their number and their total duration in s (from the first to the last sample above)."""
+    indices = np.flatnonzero(above)
+    if indices.size == 0:
+        return 0, 0.0
+    gap = max(1, math.ceil(gap_s * sample_rate_hz))
+    breaks = np.flatnonzero(np.diff(indices) > gap)
+    starts = indices[np.concatenate([[0], breaks + 1])]
+    ends = indices[np.concatenate([breaks, [indices.size - 1]])]
+    return int(starts.size), float(np.sum(ends - starts + 1) / sample_rate_hz)
 
 
 def _array(value: object, what: str) -> np.ndarray:
@@ -273,9 +307,13 @@ def tilt_disturbance(a_ref_xy_mps2: object, roll_rad: object, pitch_rad: object,
     return horizontal_cue_deviation(felt, np.broadcast_to(reference, felt.shape), config)
 
 
-def transient_exceedances(signals: dict[str, object],
-                          config: WeberConfig | None = None) -> TransientResult:
-    """Peaks of unfiltered disturbance signals against the absolute thresholds (§2.4.3).
+def transient_exceedances(signals: dict[str, object], config: WeberConfig | None = None, *,
+                          sample_rate_hz: float = 1000.0) -> TransientResult:
+    """Transient disturbance signals against the absolute thresholds (§2.4.3, Table 3-1).
+
+    Judged as §8.8.4.2 does: the ``config.transient_quantile`` quantile (99 %) of |signal|
+    against the threshold; the peak and the exceedance situations (episodes above the threshold
+    merged across gaps shorter than ``config.situation_gap_s``) are reported beside it.
 
     Parameters
     ----------
@@ -303,15 +341,23 @@ def transient_exceedances(signals: dict[str, object],
     if unknown:
         msg = f'unknown transient signal {unknown[0]!r}; expected one of {", ".join(limits)}'
         raise WeberError(msg)
+    if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0.0):
+        msg = f'sample_rate_hz must be finite and > 0 Hz, got {sample_rate_hz!r} Hz'
+        raise WeberError(msg)
     peak, threshold, share, exceeded = {}, {}, {}, {}
+    quantile, situations, duration = {}, {}, {}
     for key, value in signals.items():
         data = np.abs(_array(value, key)) * limits[key][1]
         if data.size == 0:
             msg = f'{key} is empty'
             raise WeberError(msg)
         limit, _, name = limits[key]
+        above = data > limit
         peak[name] = float(np.max(data))
         threshold[name] = limit
-        share[name] = float(np.mean(data > limit))
-        exceeded[name] = bool(peak[name] > limit)
-    return TransientResult(peak, threshold, share, exceeded)
+        share[name] = float(np.mean(above))
+        quantile[name] = float(np.quantile(data, config.transient_quantile))
+        exceeded[name] = bool(quantile[name] > limit)
+        situations[name], duration[name] = exceedance_situations(above, sample_rate_hz,
+                                                                 config.situation_gap_s)
+    return TransientResult(peak, threshold, share, exceeded, quantile, situations, duration)

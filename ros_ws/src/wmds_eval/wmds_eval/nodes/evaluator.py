@@ -5,8 +5,10 @@ Inputs (``docs/node-graph.md``):
 - ``imu/subject`` (1 kHz): the evaluated signal. Every accepted sample is one evaluation step,
   processed strictly in stamp order.
 - ``motion/demanded_acceleration``, ``motion/tilt``, ``motion/reference_specific_force``
-  (10 ms, latency 0): the intended cue of the same 10 ms slot, each through an ``Inbox``; the
-  step at ``t`` uses the samples stamped ``floor(t / 10 ms) * 10 ms``, so the result does not
+  (10 ms, latency 10 ms): the intended cue as the plant applies it — one cueing period after its
+  stamp, the lockstep latency of ``wheels/command`` and ``motion/tilt`` — each through an
+  ``Inbox``; the step at ``t`` uses the samples stamped ``floor((t − 10 ms) / 10 ms) * 10 ms``,
+  so the result does not
   depend on the order in which the topics arrive. In lockstep a step waits for them. If a
   required sample can never come (a later one of that input is already there: it was rejected
   or lost) or the subject IMU has run ``evaluation.reference_wait_s`` of simulated time ahead of
@@ -164,8 +166,9 @@ class EvaluatorNode(Node):
                                                            **spec.plausible},
                                             stale_after_s=STALE_AFTER_S,
                                             expected_frame=spec.frame_id)
-            self.inboxes[topic] = Inbox(topic, period_ns=self.reference_period_ns[topic],
-                                        latency_ns=0, default=_ZERO2, lockstep=self.lockstep)
+            period = self.reference_period_ns[topic]
+            self.inboxes[topic] = Inbox(topic, period_ns=period, latency_ns=period,
+                                        default=_ZERO2, lockstep=self.lockstep)
         self.dropped = {topic: 0 for topic in (IMU_TOPIC, *REFERENCE_TOPICS)}
         self.held = {topic: 0 for topic in REFERENCE_TOPICS}
         self._last_pushed_ns: dict[str, int | None] = dict.fromkeys(self.dropped)
@@ -340,6 +343,8 @@ class EvaluatorNode(Node):
                  if self.weber_statistics.samples else None)
         return {
             'source': f'evaluator node {self.get_fully_qualified_name()}',
+            'quantity': ('superposition: the whole measured disturbance, road-induced and '
+                         'motion-rendering parts together (wmds analyze separates them)'),
             'run': {'name': self.run.name, 'seed': self.run.seed,
                     'config_hash': self.run.config_hash, 'time_mode': self.run.time_mode},
             'sample_rate_hz': self.config.sample_rate_hz,
@@ -416,7 +421,10 @@ class EvaluatorNode(Node):
         values = {key: f'{value:.6g}' for key, value in latest.items()}
         values['samples rejected'] = str(self.samples_rejected)
         above = latest['total_vibration_value_mps2'] > self.config.threshold_mps2
-        message = (f"TVV {latest['total_vibration_value_mps2']:.4f} m/s^2 "
+        # Online the road-induced part is not separated (it needs the configuration's linear
+        # closed loop and the surface): this is the superposition, wmds analyze splits it.
+        message = (f"TVV (superposition of road and rendering) "
+                   f"{latest['total_vibration_value_mps2']:.4f} m/s^2 "
                    f"({'above' if above else 'below'} {self.config.threshold_mps2:g})")
         return 'ok', message, values
 

@@ -36,6 +36,7 @@ __all__ = [
     'StateSpace',
     'TransferFunction',
     'TyreLinearisation',
+    'body_rotation_centre_height_m',
     'disturbance_tf',
     'excitation_pattern',
     'hbp_disturbance_tf',
@@ -287,6 +288,25 @@ def _body_inertias(vehicle: VehicleParams, config: VerticalModelConfig) -> tuple
         hbp = np.array([vehicle.sprung_hbp_mass_kg, vehicle.sprung_inertia_x_kg_m2,
                         vehicle.sprung_inertia_y_kg_m2])
     return hbp + htp, htp
+
+
+def body_rotation_centre_height_m(vehicle: VehicleParams, config: VerticalModelConfig) -> float:
+    """Height above the road of the point the body rolls and pitches about (m).
+
+    The platform's horizontal motion is an input at the road plane; the tyres' horizontal
+    stiffness holds the contact points there, so the body turns about the point whose horizontal
+    motion the wheel kinematics leave at rest (docs/vehicle-model.md §2.7):
+
+    * tyre-sprung body, or a suspension without kinematic support (vertical wheel travel, the
+      prismatic joints of §8.8.1): the road plane, 0;
+    * suspension with kinematic support: a stroke w moves the body radially by −tan ε0 · w at
+      its wheel (the kinematics behind 8.39); the mean over the three wheels of that motion
+      under roll or pitch is the motion of a centre ℓ tan ε0/(2√3) above the road, for both.
+    """
+    if config.model == 'suspension' and config.kinematic_support:
+        return (vehicle.wheel_distance_m * math.tan(vehicle.suspension.support_angle_rad)
+                / (2.0 * _ROOT3))
+    return 0.0
 
 
 # --- polynomial helpers (highest power first) ---------------------------------------------
@@ -610,10 +630,17 @@ def _output_matrices(vehicle: VehicleParams, config: VerticalModelConfig, asm: _
     platform = np.zeros((2, n_u))
     platform[0, _u('platform_acc_x')] = 1.0
     platform[1, _u('platform_acc_y')] = 1.0
-    x_h, y_h, z_h = vehicle.subject_offset_m
-    # subject point: z̈ = z̈ + y φ̈ − x ϑ̈; ẍ = a_x + z ϑ̈; ÿ = a_y − z φ̈ (small angles)
-    rows['subject_force_x'] = (z_h * htp_acc[0][2], platform[0] + z_h * htp_acc[1][2])
-    rows['subject_force_y'] = (-z_h * htp_acc[0][1], platform[1] - z_h * htp_acc[1][1])
+    x_h, y_h, _ = vehicle.subject_offset_m
+    # subject point (small angles): z̈ = z̈_TP + y φ̈_TP − x ϑ̈_TP; horizontally the body turns
+    # about its rotation centre, the hexapod about its pivot, each with the head's height above:
+    # ẍ = a_x + L_B ϑ̈_B + L_Hex ϑ̈_Hex, ÿ = a_y − L_B φ̈_B − L_Hex φ̈_Hex
+    body_lever = vehicle.subject_height_m - body_rotation_centre_height_m(vehicle, config)
+    hexapod_lever = vehicle.subject_height_m - vehicle.hexapod_pivot_height_m
+    hex_acc = hex_rows('hex_acc_')
+    rows['subject_force_x'] = (body_lever * acc_x[2],
+                               platform[0] + body_lever * acc_u[2] + hexapod_lever * hex_acc[2])
+    rows['subject_force_y'] = (-body_lever * acc_x[1],
+                               platform[1] - body_lever * acc_u[1] - hexapod_lever * hex_acc[1])
     rows['subject_force_z'] = (htp_acc[0][0] + y_h * htp_acc[0][1] - x_h * htp_acc[0][2],
                                htp_acc[1][0] + y_h * htp_acc[1][1] - x_h * htp_acc[1][2])
     rows['subject_rate_roll'] = (htp_vel[0][1], htp_vel[1][1])

@@ -218,6 +218,17 @@ class VehicleParams:
     subject_offset_m: tuple[float, float, float] = param(
         REQUIRED, unit='m', doc='subject head point relative to the HTP CG (x, y, z)',
         source='§8.7.1 (head; offsets n.g.), ' + _DOC)
+    htp_cg_height_m: float = param(
+        REQUIRED, unit='m', gt=0.0,
+        doc='h_TP, height of the HTP CG (cockpit and subject) above the road at the static '
+            'equilibrium',
+        source='subject CG from the 40 mm / 102.5 kg of §8.7.4.1 and seated anthropometry, '
+               + _DOC)
+    hexapod_pivot_height_m: float = param(
+        REQUIRED, unit='m', gt=0.0,
+        doc='height above the road of the point the hexapod turns the HTP about (centre of the '
+            'top joint plane, as the hexapod kinematics turn it)',
+        source='seat cushion below the subject CG minus the seat structure, ' + _DOC)
     solid_tyre: SolidTyreParams = param(REQUIRED, doc='solid tyre', source='§2.6.1.1, §4.1')
     pneumatic_tyre: PneumaticTyreParams = param(REQUIRED, doc='pneumatic tyre', source='§6.1')
     suspension: SuspensionParams = param(REQUIRED, doc='suspension', source='ch. 8')
@@ -237,6 +248,11 @@ class VehicleParams:
     def mass_total_kg(self) -> float:
         """m_tot = m_BP + m_TP (kg)."""
         return self.mass_hbp_kg + self.mass_htp_kg
+
+    @property
+    def subject_height_m(self) -> float:
+        """Height of the subject's head above the road at the static equilibrium (m)."""
+        return self.htp_cg_height_m + self.subject_offset_m[2]
 
     @property
     def static_wheel_load_n(self) -> float:
