@@ -97,6 +97,8 @@ def test_the_engine_and_the_node_build_the_same_geometry(name: str) -> None:
 
 #: Wheel contact points of the shipped vehicle (platform frame).
 WHEELS = wheel_positions(VEHICLE.wheel_distance_m)
+#: The tested setting of the direction-rate limit (off by default, docs/motion.md §2.6).
+LIMIT_RADPS = 2.0
 PLANT = _plant(PlatformConfig(tyre='pneumatic'))
 
 
@@ -128,6 +130,11 @@ def _run(config: MotionCueingConfig, demand: dict[str, np.ndarray]) -> tuple:
     return record, wheels, counts
 
 
+def test_the_direction_rate_limit_is_off_by_default() -> None:
+    # Off until its closed-loop divergence over the 48-min course is understood (§2.6).
+    assert MotionCueingConfig().direction_rate_limit_radps == 0.0
+
+
 def test_the_plain_washout_reverses_the_platform_off_the_radial_line() -> None:
     """The scripted manoeuvre does produce the singular situation with the limit switched off."""
     plain = MotionCueingConfig(direction_rate_limit_radps=0.0)
@@ -142,7 +149,7 @@ def test_the_plain_washout_reverses_the_platform_off_the_radial_line() -> None:
 
 
 def test_the_direction_rate_limit_removes_the_reversal_episodes_and_keeps_the_area() -> None:
-    config = MotionCueingConfig()
+    config = MotionCueingConfig(direction_rate_limit_radps=LIMIT_RADPS)
     record, wheels, counts = _run(config, _oblique_stop())
     assert counts['rate_limit_episodes'] == 0
     # The wheels do reverse under the washout's force — along their lines, without steering.
@@ -165,7 +172,7 @@ def test_every_wheel_turns_no_faster_than_the_direction_rate_limit() -> None:
     Wheel velocity v_i = v + ψ̇ × r_i, its turn rate (v_i × v̇_i)/|v_i|² − ψ̇ with
     v̇_i = a + ψ̈ × r_i − ψ̇² r_i (yaw 0 here, so the floor and platform frames coincide).
     """
-    config = MotionCueingConfig(scaling=1.0)
+    config = MotionCueingConfig(scaling=1.0, direction_rate_limit_radps=LIMIT_RADPS)
     cueing = MotionCueing(config, wheel_positions_m=WHEELS)
     yaw_rate = 0.2
     state = PlatformState(position_x_m=0.0, position_y_m=0.0, yaw_rad=0.0, velocity_x_mps=0.08,
@@ -186,7 +193,8 @@ def test_every_wheel_turns_no_faster_than_the_direction_rate_limit() -> None:
 
 def test_a_reversal_along_the_line_is_not_touched() -> None:
     """Braking exactly along v (a radial washout reversal) needs no steering: no cut at all."""
-    cueing = MotionCueing(MotionCueingConfig(), wheel_positions_m=WHEELS)
+    cueing = MotionCueing(MotionCueingConfig(direction_rate_limit_radps=LIMIT_RADPS),
+                          wheel_positions_m=WHEELS)
     state = PlatformState(0.0, 0.0, 0.0, velocity_x_mps=0.05, velocity_y_mps=0.0)
     cue = cueing.step(VehicleSample(-2.0, 0.0, 0.0, 0.0), DT, platform=state)
     assert not cue.direction_governed
@@ -198,7 +206,7 @@ def test_streaming_and_whole_record_agree_with_the_wheels() -> None:
     rng = np.random.default_rng(3)
     demand['yaw_rate_radps'] = np.cumsum(rng.normal(0.0, 0.01, 800))
     demand['yaw_accel_radps2'] = np.gradient(demand['yaw_rate_radps'], DT)
-    config = MotionCueingConfig()
+    config = MotionCueingConfig(direction_rate_limit_radps=LIMIT_RADPS)
     record = motion_cueing(config, **demand, dt_s=DT, wheel_positions_m=WHEELS)
     cueing = MotionCueing(config, wheel_positions_m=WHEELS)
     for k in range(800):
@@ -223,7 +231,8 @@ def test_the_default_course_keeps_the_area_and_few_singular_states() -> None:
     demand = {'accel_x_mps2': scenario.accel_x_mps2, 'accel_y_mps2': scenario.accel_y_mps2,
               'yaw_rate_radps': scenario.yaw_rate_radps,
               'yaw_accel_radps2': scenario.yaw_accel_radps2}
-    cueing_config = config['motion_cueing']
+    cueing_config = dataclasses.replace(config['motion_cueing'],
+                                        direction_rate_limit_radps=LIMIT_RADPS)
     record, _, counts = _run(cueing_config, demand)
     _, _, plain = _run(dataclasses.replace(cueing_config, direction_rate_limit_radps=0.0), demand)
     radius = np.hypot(record.position_x_m, record.position_y_m)

@@ -36,13 +36,14 @@ of §8.5.2 (digest §5.4):
 (d) **Drive torque** ``F_x,W·r_roll`` with ``F_x,W = |F|·cos(ξ − δ)``.
 
 **Singular configurations** (§8.8.4.2: wheel speed near zero, washout reversal off the radial
-line) are avoided upstream: the cueing's direction-rate limit plans the platform motion so that
-no wheel velocity turns faster than the wheel can be steered (docs/motion.md §2.6). Here the
-steering follows the velocity direction; near a wheel's standstill the turn is weighted with
-``s²/(s² + u_0²)`` so a stopped wheel holds its angle, the slip angle is faded with
-``w = s⁴/(s⁴ + v_0⁴)``, and the steering rate is limited to ``steering_rate_limit_radps`` every
-step, so the steering never jumps. :class:`SingularStates` counts what is left (steps at the
-steering-rate limit, reversals under force) for the node's diagnostics and the engine summary.
+line) can be avoided upstream: the cueing's direction-rate limit (off by default) plans the
+platform motion so that no wheel velocity turns faster than the wheel can be steered
+(docs/motion.md §2.6). Here the steering follows the velocity direction; near a wheel's
+standstill the turn is weighted with ``s²/(s² + u_0²)`` so a stopped wheel holds its angle, the
+slip angle is faded with ``w = s⁴/(s⁴ + v_0⁴)``, and the steering rate is limited to
+``steering_rate_limit_radps`` every step, so the steering never jumps. :class:`SingularStates`
+counts what is left (steps at the steering-rate limit, reversals under force) for the node's
+diagnostics and the engine summary.
 
 The streaming :class:`MotionControl` and the whole-record :func:`motion_control` give the same
 numbers: the force distribution is vectorised for the record and runs over plain floats in the
@@ -411,11 +412,11 @@ def _steer_wheel(vx: float, vy: float, fx: float, fy: float, previous: float, dt
 
     The kinematic target is the velocity direction, taken modulo π relative to the present
     angle (so the wheel reverses instead of turning half a circle). The cueing's direction-rate
-    limit plans the platform motion so that this direction never turns faster than the wheel
-    can follow (docs/motion.md §2.6); near a wheel's standstill, where the measured direction is
-    noise, the turn is weighted with ``s²/(s² + u_0²)`` of the wheel speed s, so a stopped
-    wheel holds its angle and a wheel reversing along its line does not steer. The step is then
-    rate-limited.
+    limit, where enabled, plans the platform motion so that this direction never turns faster
+    than the wheel can follow (docs/motion.md §2.6); near a wheel's standstill, where the
+    measured direction is noise, the turn is weighted with ``s²/(s² + u_0²)`` of the wheel
+    speed s, so a stopped wheel holds its angle and a wheel reversing along its line does not
+    steer. The step is then rate-limited.
     """
     speed2 = vx * vx + vy * vy
     rolling = 1.0

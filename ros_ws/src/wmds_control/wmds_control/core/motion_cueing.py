@@ -23,8 +23,9 @@ derived in ``docs/motion.md``:
    A constant deceleration keeps this quantity invariant, so the guard is continuous in the
    state (no jumps) and, within the platform's acceleration capability, never lets the platform
    leave the area. Before the guard, a **direction-rate limit** (the trajectory method against
-   singular wheel states, §8.8.4.2, docs/motion.md §2.6) caps the sideways part of the demand
-   so that no wheel's velocity turns faster than ``direction_rate_limit_radps``: a washout
+   singular wheel states, §8.8.4.2, docs/motion.md §2.6; off by default) caps the sideways
+   part of the demand so that no wheel's velocity turns faster than
+   ``direction_rate_limit_radps``: a washout
    reversal then passes through zero velocity along each wheel's line instead of sweeping the
    wheels round their standstill at the steering-rate limit. Online (the ``motion_cueing``
    node) the washout, the limit and the guard act on the *measured* platform state
@@ -135,9 +136,10 @@ class MotionCueingConfig:
                                             doc='saturation of the washout acceleration',
                                             source='digest §7.3 (threshold 0.2 m/s²)')
     direction_rate_limit_radps: float = param(
-        2.0, unit='rad/s', ge=0.0,
+        0.0, unit='rad/s', ge=0.0,
         doc='largest steering rate the planned motion asks of a wheel (0: not limited)',
-        source='docs/motion.md §2.6 (2/3 of the 3 rad/s steering-rate limit; §8.8.4.2)')
+        source='docs/motion.md §2.6 (off: diverges in the 48-min closed loop; 2 rad/s, 2/3 '
+               'of the steering-rate limit, is the tested setting)')
     direction_brake_speed_mps: float = param(
         0.2, unit='m/s', gt=0.0,
         doc='wheel speed below which a braking demand may not turn the wheel',
@@ -455,18 +457,17 @@ def _govern_direction(ax: float, ay: float, vx: float, vy: float, cos_y: float, 
     """The demand closest to ``a`` that steers no wheel faster than ``rate_limit`` (floor frame).
 
     A wheel at ``r_i`` (platform frame) moves with ``v_i = v + ψ̇ × R r_i`` and must be steered
-    at the turn rate of ``v_i`` relative to the platform,
-    ``(v_i × v̇_i)/|v_i|² − ψ̇`` with ``v̇_i = a + ψ̈ × R r_i − ψ̇² R r_i``. Near a wheel's
-    standstill any sideways demand makes this rate unbounded (the singular wheel states of
-    §8.8.4.2). The limit is linear in ``a``: the part of ``a`` across ``v_i`` must lie in a band of half-width
-    ``ω·|v_i|`` round the value that does not turn the wheel. The demand is replaced by the
-    point of the intersection of all bands nearest to it (a two-variable least-squares problem
-    solved exactly: the demand itself, its projections on the band edges or their corners), so
-    the part along the wheels is kept: a wheel slows down and reverses along its line through
-    zero velocity (which it follows by reversing its rolling direction) and turns only as fast
-    as it can be steered. A braking demand at low wheel speed narrows the band further (see
-    below). At a wheel's exact standstill its direction is free. The result is continuous in
-    the demand and the state.
+    at the turn rate of ``v_i`` relative to the platform, ``(v_i × v̇_i)/|v_i|² − ψ̇`` with
+    ``v̇_i = a + ψ̈ × R r_i − ψ̇² R r_i``. Near a wheel's standstill any sideways demand makes
+    this rate unbounded (the singular wheel states of §8.8.4.2). The limit is linear in ``a``:
+    the part of ``a`` across ``v_i`` must lie in a band of half-width ``ω·|v_i|`` round the
+    value that does not turn the wheel. The demand is replaced by the point of the intersection
+    of all bands nearest to it (a two-variable least-squares problem solved exactly: the demand
+    itself, its projections on the band edges or their corners), so the part along the wheels
+    is kept: a wheel slows down and reverses along its line through zero velocity (which it
+    follows by reversing its rolling direction) and turns only as fast as it can be steered. A
+    braking demand at low wheel speed narrows the band further (see below). At a wheel's exact
+    standstill its direction is free. The result is continuous in the demand and the state.
     """
     if rate_limit <= 0.0:
         return ax, ay, False
