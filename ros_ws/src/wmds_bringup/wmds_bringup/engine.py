@@ -354,7 +354,6 @@ class EngineResult:
             'rendering': analysis.get('rendering'),
             'superposition': analysis.get('superposition'),
             'weber_online': analysis.get('weber_online'),
-            'transient': analysis.get('transient'),
             'criteria': analysis.get('criteria'),
         }
 

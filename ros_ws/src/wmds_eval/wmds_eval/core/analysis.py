@@ -291,28 +291,20 @@ def _hexapod(series: Series, limits: HeaveRollPitchLimits) -> dict[str, dict[str
     is the share of samples whose ``saturation`` bits (HexapodState) report the limit acting,
     where the series has them.
     """
-    t = (series.stamp_ns - series.stamp_ns[0]) * 1e-9
-    position = series.fields['position_m']
-    rpy = series.fields['orientation_rpy']
-    velocity = series.fields['linear_velocity_mps']
-    rates = series.fields['angular_velocity_radps']
+    use = _hexapod_use(series, limits)
     saturation = series.fields.get('saturation')
     deg = math.degrees(1.0)
-    values = {
-        'heave': (position[:, 2], velocity[:, 2], 1.0, ('m', 'm/s', 'm/s^2')),
-        'roll': (rpy[:, 0], rates[:, 0], deg, ('deg', 'deg/s', 'deg/s^2')),
-        'pitch': (rpy[:, 1], rates[:, 1], deg, ('deg', 'deg/s', 'deg/s^2')),
-    }
+    units = {'heave': (1.0, ('m', 'm/s', 'm/s^2')),
+             'roll': (deg, ('deg', 'deg/s', 'deg/s^2')),
+             'pitch': (deg, ('deg', 'deg/s', 'deg/s^2'))}
     result = {}
-    for index, (dof, (pos, vel, scale, units)) in enumerate(values.items()):
-        accel = np.gradient(vel, t) if t.size > 2 else np.zeros_like(vel)
-        peaks = (float(np.max(np.abs(pos))), float(np.max(np.abs(vel))),
-                 float(np.max(np.abs(accel))))
+    for index, (dof, (scale, dof_units)) in enumerate(units.items()):
         dof_limits = (limits.stroke[index], limits.velocity[index], limits.acceleration[index])
-        for (level, bit), peak, limit, unit in zip(_HEXAPOD_LEVELS, peaks, dof_limits, units,
-                                                   strict=True):
-            entry = {'peak': peak * scale, 'limit': limit * scale, 'unit': unit,
-                     'share_of_limit': peak / limit}
+        for (level, bit), limit, unit in zip(_HEXAPOD_LEVELS, dof_limits, dof_units,
+                                             strict=True):
+            share = float(np.max(use[f'{dof}_{level}']))
+            entry = {'peak': share * limit * scale, 'limit': limit * scale, 'unit': unit,
+                     'share_of_limit': share}
             if saturation is not None:
                 bits = np.asarray(saturation)[:, 2 + index].astype(np.uint8)
                 entry['limit_active_share'] = float(np.mean((bits & bit) != 0))
@@ -321,7 +313,8 @@ def _hexapod(series: Series, limits: HeaveRollPitchLimits) -> dict[str, dict[str
 
 
 def _hexapod_use(series: Series, limits: HeaveRollPitchLimits) -> dict[str, np.ndarray]:
-    """|stroke|, |velocity|, |acceleration| of heave, roll, pitch as shares of the limits."""
+    """|stroke|, |velocity|, |acceleration| (the central difference of the measured velocity)
+    of heave, roll, pitch as shares of the limits, per sample."""
     t = (series.stamp_ns - series.stamp_ns[0]) * 1e-9
     position, rpy = series.fields['position_m'], series.fields['orientation_rpy']
     velocity, rates = series.fields['linear_velocity_mps'], series.fields['angular_velocity_radps']
@@ -329,7 +322,7 @@ def _hexapod_use(series: Series, limits: HeaveRollPitchLimits) -> dict[str, np.n
     signals = {'heave': (position[:, 2], velocity[:, 2]), 'roll': (rpy[:, 0], rates[:, 0]),
                'pitch': (rpy[:, 1], rates[:, 1])}
     for index, (dof, (pos, vel)) in enumerate(signals.items()):
-        accel = np.gradient(vel, t)
+        accel = np.gradient(vel, t) if t.size > 2 else np.zeros_like(vel)
         use[f'{dof}_stroke'] = np.abs(pos) / limits.stroke[index]
         use[f'{dof}_velocity'] = np.abs(vel) / limits.velocity[index]
         use[f'{dof}_acceleration'] = np.abs(accel) / limits.acceleration[index]
@@ -673,8 +666,6 @@ def analyze(series: Mapping[str, Series], config: EvaluationConfig | None = None
                     'noise): what the driver feels; the dissertation judges the sources apart '
                     'and names their superposition open research (§10.2)'),
     }
-    # legacy mirror of the transient table (the rendering transients)
-    summary['transient'] = rendering['transient']
     if cue is not None:
         # weber_online: of the whole measurement, as the evaluator node computes it online
         summary['weber_online'] = weber_online_summary(cue_total, config, cue_source)
